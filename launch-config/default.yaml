@@ -1,8 +1,10 @@
-# A realistic whole flight: a 600 g latex balloon filled with hydrogen (650 g nozzle lift, the
-# latex film's superpressure on), a 50 m string paid out from an unwinder, an RS41-like radio;
-# it climbs at 4.2-6.8 m/s and bursts at about 34 km. Every key not written here takes its
-# documented default (see README "Launch configs"); `sondetwin simulate --set key=value`
-# overrides any of them, e.g. `--set flight.balloon.model.gas.film.model=none`.
+# A realistic whole flight, balloon-parachute-line-radio: a 600 g latex balloon filled with
+# hydrogen as launch crews fill it (1.12 kg nozzle lift for a 0.25 kg payload, the latex film's
+# superpressure on), a 50 m string paid out from an unwinder, an RS41-like radio and a 0.35 m
+# parachute packed under the balloon. It climbs to burst, falls, the parachute opens, the
+# radio lands and transmits for downlink.after_landing_s (300 s). Every key not written here
+# takes its documented default (see README "Launch configs"); `sondetwin simulate --set
+# key=value` overrides any of them, e.g. `--set flight.balloon.model.gas.film.model=none`.
 radiosonde_twin:
   ros__parameters:
     seed: 1                      # the one seed of the run: gusts, sensor noise

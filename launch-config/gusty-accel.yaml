@@ -10,5 +10,9 @@ radiosonde_twin:
         kind: default
         gusts: {enabled: true, sigma_mps: 1.8, length_scale_m: 100.0}
       string: {full_length_m: 50.0}
+      # The train these scenarios were validated with: balloon-line-radio, no parachute, the
+      # slower 0.65 kg nozzle lift.
+      parachute: null
+      balloon: {model: {gas: {fill: {nozzle_lift_kg: 0.65}}}}
     accel_flag: {limit: 2.0, unit: g, quantity: specific_force}
     node: {duration_s: 600.0}

@@ -9,4 +9,8 @@ radiosonde_twin:
         kind: paper
         gusts: {enabled: true}
       string: {full_length_m: 30.0, initial_length_m: 3.0, payout_speed_mps: 0.5}
+      # The train these scenarios were validated with: balloon-line-radio, no parachute, the
+      # slower 0.65 kg nozzle lift.
+      parachute: null
+      balloon: {model: {gas: {fill: {nozzle_lift_kg: 0.65}}}}
     node: {duration_s: 120.0}

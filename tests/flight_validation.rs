@@ -372,34 +372,11 @@ fn default_flight_ascends_at_4_to_7_mps_bursts_at_25_to_35_km_and_stays_normalis
         min_dt > 0.1 - 1e-9,
         "a slab after the payout's snap was shortened to {min_dt} s"
     );
-    // The simulated climb is the physics of the model: away from the drag transition
-    // (where C_D, hence the speed, jumps), every bin's mean is the closed-form terminal rate.
-    // The transition bin is the one whose climb, from the previous bin's speed to its own,
-    // sweeps the ball's Re (∝ speed at the bin centre) across the law's transition.
-    use sondetwin::physics::drag::{BALLOON_RE_TRANSITION, BALLOON_RE_TRANSITION_WIDTH};
-    let law = (
-        BALLOON_RE_TRANSITION,
-        BALLOON_RE_TRANSITION + BALLOON_RE_TRANSITION_WIDTH,
-    );
-    let mut transitions = 0;
-    for (k, b) in bins.iter().enumerate() {
-        let before = if k > 0 {
-            bins[k - 1].mean_mps
-        } else {
-            b.mean_mps
-        };
-        let re_before = b.reynolds * before / b.mean_mps;
-        let (lo, hi) = (b.reynolds.min(re_before), b.reynolds.max(re_before));
-        if hi >= law.0 && lo <= law.1 {
-            transitions += 1;
-            continue;
-        }
+    // The simulated climb is the physics of the model: with the smooth drag law (issue 9)
+    // every bin's mean is the closed-form terminal rate, the drag transition included.
+    for b in &bins {
         assert!((b.mean_mps / b.terminal_mps - 1.0).abs() < 0.03, "{b:?}");
     }
-    assert!(
-        transitions <= 2,
-        "{transitions} bins in the drag transition"
-    );
     // The must-show band; `default_flight_ascent_rate_stays_within_4_to_7_mps_up_to_burst`
     // checks it alone.
     for b in &bins {
@@ -410,11 +387,33 @@ fn default_flight_ascends_at_4_to_7_mps_bursts_at_25_to_35_km_and_stays_normalis
 /// Issue 2's must-show: 4–7 m/s in every 500 m bin up to burst. It holds with the latex film's
 /// superpressure (src/physics/balloon.rs), which slows the stratospheric climb that the gas at
 /// ambient pressure let grow as ρ^(-1/6) to 8.4 m/s.
+///
+/// Issue 9's must-show on the same flight (the default has no fluctuation models): the mean
+/// ascent rate changes by less than 0.4 m/s between consecutive 1 km bands up to 25 km (the
+/// former linear drag law dipped by 1.1 m/s at its transition).
 #[test]
 fn default_flight_ascent_rate_stays_within_4_to_7_mps_up_to_burst() {
     let (_, bins, ..) = fly_to_burst(&FlightParams::default(), 1);
     for b in &bins {
         assert!(b.mean_mps > 4.0 && b.mean_mps < 7.0, "{b:?}");
+    }
+    // 1 km bands from pairs of 500 m bins (1 km over the sum of the two crossing times); the
+    // first 500 m bin is skipped by `fly_to_burst`, so the bands start at 500 m.
+    let bands: Vec<(f64, f64)> = bins
+        .chunks_exact(2)
+        .map(|p| {
+            let mean = 2.0 / (1.0 / p[0].mean_mps + 1.0 / p[1].mean_mps);
+            (p[0].z0_m, mean)
+        })
+        .filter(|(z0, _)| z0 + 1000.0 <= 25_000.0)
+        .collect();
+    println!("1 km bands up to 25 km (lower edge km: mean ascent m/s):");
+    for (z0, m) in &bands {
+        println!("  {:5.1}: {m:.2}", z0 / 1e3);
+    }
+    for w in bands.windows(2) {
+        let change = (w[1].1 - w[0].1).abs();
+        assert!(change < 0.4, "{:?} -> {:?}: {change:.2} m/s", w[0], w[1]);
     }
 }
 

@@ -28,7 +28,8 @@ pub struct RunArgs {
     /// node.speed, 1).
     #[arg(long, value_name = "X|max")]
     pub speed: Option<Speed>,
-    /// Stop after this many seconds of simulated time (default: fly to burst).
+    /// Stop after this many seconds of simulated time (default: fly to the landing and the
+    /// transmission after it).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
     /// Record to this MCAP file (default: runs/SERIAL-LAUNCHTIME.mcap).
@@ -145,7 +146,7 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
         identity,
         dds,
         zenoh,
-        keep_running_after_burst: c.node.keep_running_after_burst,
+        keep_running_after_landing: c.node.keep_running_after_landing,
     };
     tracing::info!(
         "flying {} at speed {speed} ({}), topics under {}",

@@ -12,7 +12,8 @@ use serde::Serialize;
 use crate::config::{self, Loaded};
 use crate::node::topics::{MessageSink, Topic};
 use crate::record::{RecordHandle, Recorder, RecorderOptions};
-use crate::twin::{Ended, Output, StateSample, Twin};
+use crate::twin::summary::{FlightSummary, SummaryCollector};
+use crate::twin::{Output, StateSample, Twin};
 
 /// Arguments of `sondetwin simulate`.
 #[derive(Debug, Args)]
@@ -25,7 +26,8 @@ pub struct SimulateArgs {
     /// applied at the simulation times they were applied then (reproduces its state bit for bit).
     #[arg(long, value_name = "FILE.mcap")]
     pub wind_from: Option<PathBuf>,
-    /// Stop after this many seconds of simulated time (default: fly to burst).
+    /// Stop after this many seconds of simulated time (default: fly to the landing and the
+    /// transmission after it).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
     /// Write a time series: `.csv` (one row per output interval) or `.mcap` (a recording).
@@ -45,7 +47,7 @@ pub struct SimulateArgs {
 /// The summary `simulate` prints.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
-    /// `burst` or `duration`.
+    /// `landed` (landing and the transmission after it) or `duration`.
     pub outcome: &'static str,
     /// Simulated time, s.
     pub sim_time_s: f64,
@@ -61,7 +63,7 @@ pub struct Summary {
     pub jacobian_evaluations: u64,
     /// Rejected slab attempts.
     pub rejected_slabs: u64,
-    /// Radio altitude gained over simulated time, m/s.
+    /// Radio altitude gained over simulated time up to the burst (or the end), m/s.
     pub mean_ascent_rate_mps: f64,
     /// Burst time, s (none without burst).
     pub burst_time_s: Option<f64>,
@@ -71,6 +73,10 @@ pub struct Summary {
     pub peak_radio_accel_mps2: f64,
     /// Which acceleration: `specific_force` or `kinematic`.
     pub peak_radio_accel_quantity: String,
+    /// When the peak was sampled, s.
+    pub peak_radio_accel_time_s: f64,
+    /// Launch, burst, parachute, landing, the fall and the descent bands.
+    pub flight: FlightSummary,
     /// Frames the sonde sent.
     pub frames: u64,
     /// Seconds above the acceleration limit (sum of exceedances).
@@ -201,7 +207,8 @@ pub fn run_metadata(loaded: &Loaded, twin: &Twin) -> std::collections::BTreeMap<
     ])
 }
 
-/// Flies `loaded` flat out for `duration_s` (or to burst), feeding every output to `each`.
+/// Flies `loaded` flat out for `duration_s` (or to its end after landing), feeding every
+/// output to `each`.
 pub fn fly(
     twin: &mut Twin,
     duration_s: Option<f64>,
@@ -251,7 +258,7 @@ pub fn fly(
             bar.set_message(format!("altitude {:.0} m", snap.radio.position_m[2]));
         }
         if twin.ended().is_some() {
-            break "burst";
+            break "landed";
         }
         if t >= horizon {
             out.clear();
@@ -332,7 +339,9 @@ pub fn simulate(
     let launch_ns = twin.setup().launch_utc_ns;
     let (mut frames, mut exceeded_s) = (0u64, 0.0);
     let started = Instant::now();
+    let mut collector = SummaryCollector::new(loaded.config.flight.atmosphere.clone());
     let outcome = fly(&mut twin, duration_s, progress, &mut winds, |o| {
+        collector.push(o);
         match o {
             Output::State(s) => {
                 if let Some(c) = csv.as_mut() {
@@ -368,12 +377,16 @@ pub fn simulate(
         ("duration", Some(d)) => d.min(twin.time_s()),
         _ => twin.time_s(),
     };
-    let radio_z =
-        twin.flight().snapshot().radio.position_m[2] - loaded.config.flight.initial.radio_height_m;
-    let (burst_time_s, burst_altitude_m) = match twin.ended() {
-        Some(Ended::Burst { t_s, altitude_m }) => (Some(t_s), Some(altitude_m)),
+    let flight = collector.summary();
+    let (burst_time_s, burst_altitude_m) = match flight.burst {
+        Some(b) => (Some(b.t_s), Some(b.altitude_m)),
         None => (None, None),
     };
+    let (climb_m, climb_s) = match flight.burst {
+        Some(b) => (b.altitude_m, b.t_s),
+        None => (twin.flight().snapshot().radio.position_m[2], sim),
+    };
+    let climb_m = climb_m - loaded.config.flight.initial.radio_height_m;
     let quantity = format!("{:?}", loaded.config.accel_flag.quantity);
     let summary = Summary {
         outcome,
@@ -388,11 +401,13 @@ pub fn simulate(
         newton_iterations: stats.newton_iterations,
         jacobian_evaluations: stats.jacobian_evaluations,
         rejected_slabs: stats.rejected_slabs,
-        mean_ascent_rate_mps: if sim > 0.0 { radio_z / sim } else { 0.0 },
+        mean_ascent_rate_mps: if climb_s > 0.0 { climb_m / climb_s } else { 0.0 },
         burst_time_s,
         burst_altitude_m,
         peak_radio_accel_mps2: twin.peak_accel_mps2(),
         peak_radio_accel_quantity: snake(&quantity),
+        peak_radio_accel_time_s: twin.peak_accel_time_s(),
+        flight,
         frames,
         accel_limit_exceeded_s: exceeded_s,
     };
@@ -455,9 +470,35 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
             }
             _ => println!("burst              none"),
         }
+        let f = &s.flight;
+        if let Some(p) = f.parachute_open {
+            println!(
+                "parachute open     at {:.1} s, {:.0} m",
+                p.t_s, p.altitude_m
+            );
+        }
+        if let Some(v) = f.peak_fall_speed_mps {
+            println!("peak fall speed    {v:.1} m/s after burst");
+        }
+        for b in &f.descent_bands {
+            println!(
+                "descent {:>2}-{:<2} km  {:.2} m/s at sea level ({} samples)",
+                b.from_m / 1e3,
+                b.to_m / 1e3,
+                b.sea_level_rate_mps,
+                b.samples
+            );
+        }
+        if let Some(l) = f.landing {
+            let [x, y, z] = l.position_m;
+            println!(
+                "landed             at {:.1} s, ({x:.0}, {y:.0}, {z:.0}) m, touchdown {:.2} m/s",
+                l.t_s, l.touchdown_speed_mps
+            );
+        }
         println!(
-            "peak radio accel   {:.2} m/s² ({})",
-            s.peak_radio_accel_mps2, s.peak_radio_accel_quantity
+            "peak radio accel   {:.2} m/s² ({}) at {:.2} s",
+            s.peak_radio_accel_mps2, s.peak_radio_accel_quantity, s.peak_radio_accel_time_s
         );
         println!(
             "frames             {} ({:.1} s above the acceleration limit)",

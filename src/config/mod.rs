@@ -31,10 +31,12 @@ pub struct NodeParams {
     pub namespace: String,
     /// Pacing: a factor of real time (`1.0`), or `max` (default: `1.0`); `--speed` wins.
     pub speed: String,
-    /// Stop after this many seconds of simulated time (default: none, fly to burst).
+    /// Stop after this many seconds of simulated time (default: none: fly to the landing and
+    /// the transmission after it).
     pub duration_s: Option<f64>,
-    /// Keep the node (and its transports) up after burst until a signal (default: `false`).
-    pub keep_running_after_burst: bool,
+    /// Keep the node (and its transports) up after the flight has ended (landing plus
+    /// `downlink.after_landing_s`) until a signal (default: `false`).
+    pub keep_running_after_landing: bool,
 }
 
 impl Default for NodeParams {
@@ -44,7 +46,7 @@ impl Default for NodeParams {
             namespace: "/radiosonde".into(),
             speed: "1.0".into(),
             duration_s: None,
-            keep_running_after_burst: false,
+            keep_running_after_landing: false,
         }
     }
 }

@@ -194,6 +194,9 @@ pub struct DownlinkParams {
     pub seed: Option<u64>,
     /// Ground-station feeds.
     pub udp: UdpOutputs,
+    /// How long the sonde goes on transmitting after it has landed, s (default `300.0`; the
+    /// flight ends then).
+    pub after_landing_s: f64,
 }
 
 impl Default for DownlinkParams {
@@ -214,6 +217,7 @@ impl Default for DownlinkParams {
             ptu: PtuParams::default(),
             seed: None,
             udp: UdpOutputs::default(),
+            after_landing_s: 300.0,
         }
     }
 }

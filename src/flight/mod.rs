@@ -1,5 +1,6 @@
 //! The assembled flight: ball, string and radio (Freund & Reivinen eq. 1–10) on the TDG slab
-//! solver, one step at a time with a typed outcome.
+//! solver, one step at a time with a typed outcome, from launch through burst and descent to
+//! the landing.
 //!
 //! # Design
 //! - **Coordinates** run along the chain so the coupling is banded (width 9): radio (x1..x3,
@@ -26,8 +27,11 @@
 //!   with the κ split at the aerodynamic centre (offset d), added mass Δm·ẍ (0.5ρV for the
 //!   balloon). Euler parameters, T from eq. 2, ω = 2Eε̇ (eq. 3); the rows 1–3 read
 //!   I·2Eε̈ − M = 0 and row 4 is I[τ²·(d²/dt²)(|ε|²)/2 + |ε|² − 1] with τ = α·Δt. The body's
-//!   relative velocity is taken at its mass centre, and the air's own acceleration in the added
-//!   mass term (Δm·Dv/Dt) is omitted.
+//!   relative velocity is taken at its mass centre.
+//! - **The air's acceleration**: every body and string element feels the inertial force of
+//!   the moving air, (ρV + Δm)·Du/Dt − Δm·ẍ (displaced air and added mass; the normal
+//!   components for the string, ρπD²/4 each), with Du/Dt = ∂u/∂t + (∇u)·u of the whole wind
+//!   field ([`Wind::material_acceleration`]).
 //! - **Normalisation, added to the paper**: the τ² row alone leaves | |ε|² − 1 | near 1e-6
 //!   (its Galerkin enforcement holds only in the slab mean), so after every slab the end state
 //!   is projected onto |ε| = 1, ε·ε̇ = 0 keeping ω (`SecondOrderSystem::project_state`,
@@ -41,21 +45,37 @@
 //!   neighbouring node, and scattered into the bands; the derivatives include air density and
 //!   wind through the positions. A unit test holds it against dual numbers of the whole
 //!   residual, an integration test against central differences.
+//! - **The whole flight**: at burst the gas leaves; the top body becomes the balloon's remnant,
+//!   the unwinder and the parachute (if the train has one, [`ParachuteParams`]), whose drag
+//!   area opens with the distance it travels through the air ([`descent`]). The radio lands
+//!   when its mass centre reaches the ground height ([`DescentParams::ground_height_m`]);
+//!   from then on it lies still and [`Flight::step`] only advances the time. After the
+//!   string's snap and after the burst the slabs are held at
+//!   [`FlightParams::event_step_s`] for [`FlightParams::event_window_s`], so the radio's
+//!   bounce on the string (about 0.2 s) is resolved whatever the nominal Δt.
+//! - **Accelerations** reported (state, IMU, frame peaks, flags) are solved from the equations
+//!   of motion at the converged (t, q, q̇), one banded solve with the mass matrix: the slab
+//!   polynomial's q̈ is of degree p − 2 and its peaks do not converge with Δt.
 //! - **Wind**: [`Flight::set_wind`] replaces the field from a simulation time; a step never
 //!   straddles that time, so a run with recorded wind inputs replays bit for bit.
 
+pub mod descent;
 pub mod model;
 pub mod params;
 
+pub use descent::{DescentParams, Landing, ParachuteParams};
 pub use model::{FlightSystem, rotation};
 pub use params::{BallModel, BallParams, FlightParams, InitialParams, RadioParams, StringParams};
 
 use crate::physics::balloon::{Balloon, BalloonError};
 use crate::physics::gust::GustError;
 use crate::physics::wind::{Wind, WindError};
-use crate::solver::{SolverError, SolverStats, TdgSolver};
+use crate::solver::{
+    BandLu, Kinematics, Linearization, SecondOrderSystem, SolverError, SolverStats, TdgSolver,
+};
+use descent::Descent;
 use model::{Body, RADIO, axis, e_times};
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Why a flight could not be built or continued.
@@ -83,12 +103,6 @@ pub enum FlightError {
     /// The time stepping failed.
     #[error("solver: {0}")]
     Solver(#[from] SolverError),
-    /// The run has ended (burst) and cannot be stepped further.
-    #[error("the flight ended at t = {time_s} s")]
-    Ended {
-        /// When it ended.
-        time_s: f64,
-    },
 }
 
 /// What a step did.
@@ -101,13 +115,24 @@ pub enum StepOutcome {
         /// Simulation time, s.
         time_s: f64,
     },
-    /// The balloon reached its burst diameter: the run ends.
+    /// The balloon reached its burst diameter at the end of this step: the gas is gone, the
+    /// remnant and the parachute (if any) carry on.
     Burst {
         /// Simulation time, s.
         time_s: f64,
         /// Ball altitude, m.
         altitude_m: f64,
     },
+    /// The parachute became fully open during this step.
+    ParachuteOpen {
+        /// Simulation time (the step's end), s.
+        time_s: f64,
+        /// Altitude of the top body, m.
+        altitude_m: f64,
+    },
+    /// The radio touched the ground during this step; from now on it lies still and steps
+    /// only advance the time.
+    Landed(Landing),
 }
 
 /// Pose and motion of a rigid body.
@@ -117,7 +142,8 @@ pub struct BodyState {
     pub position_m: [f64; 3],
     /// Velocity, m/s.
     pub velocity_mps: [f64; 3],
-    /// Kinematic acceleration, m/s².
+    /// Kinematic acceleration, m/s²: what the equations of motion give at this instant's
+    /// (t, q, q̇) of the converged solution (not the slab polynomial's second derivative).
     pub acceleration_mps2: [f64; 3],
     /// Euler parameters (ε1, ε2, ε3, ε4), ε4 the scalar part.
     pub orientation: [f64; 4],
@@ -160,6 +186,23 @@ pub struct Snapshot {
     pub wind_at_ball_mps: [f64; 3],
 }
 
+/// Corrections of the reported accelerations with the slab-end mass matrix: each divides the
+/// error by about 200 inside a slab (test `sampled_accelerations_solve_the_equations_of_motion`:
+/// from 0.85 relative for the polynomial's q̈ to 2e-5 after two, below 1e-8 after four).
+pub const ACCELERATION_SWEEPS: usize = 4;
+
+/// The factored mass matrix for the accelerations of one slab, keyed by the slab's end time;
+/// filled on first use so that a flight nobody samples does not pay for it.
+#[derive(Debug, Default)]
+struct MassMatrixCache(std::sync::Mutex<Option<(u64, BandLu)>>);
+
+impl Clone for MassMatrixCache {
+    fn clone(&self) -> Self {
+        let inner = self.0.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        Self(std::sync::Mutex::new(inner))
+    }
+}
+
 /// A flight in progress.
 #[derive(Debug, Clone)]
 pub struct Flight {
@@ -167,7 +210,13 @@ pub struct Flight {
     solver: TdgSolver,
     pending_wind: Vec<(f64, Wind)>,
     deployed: bool,
-    ended: bool,
+    parachute_reported: bool,
+    /// Slabs are held at `event_step_s` until this time (after a snap, the burst).
+    refine_until_s: f64,
+    /// The factored mass matrix of the last slab's end (see `equation_accelerations`).
+    mass_lu: MassMatrixCache,
+    /// The touchdown, the radio's state frozen there, and the time on the ground.
+    ground: Option<(Landing, Box<Snapshot>, f64)>,
     seed: u64,
 }
 
@@ -216,18 +265,68 @@ impl Flight {
         positive("radio.mass_kg", params.radio.mass_kg)?;
         positive("radio.inertia_kgm2", params.radio.inertia_kgm2)?;
         positive("balloon.inertia_kgm2", params.balloon.inertia_kgm2)?;
+        if !params.balloon.drag.is_balloon_law() {
+            return Err(FlightError::InvalidParameter {
+                key: "balloon.drag",
+                value: f64::NAN,
+                requirement: "law = sphere is not a balloon law: its drag crisis makes the drag \
+                              force fall as the speed rises (use balloon or constant)",
+            });
+        }
         positive("normalisation_alpha", params.normalisation_alpha)?;
+        positive("event_step_s", params.event_step_s)?;
+        if !(params.event_window_s.is_finite() && params.event_window_s >= 0.0) {
+            return Err(FlightError::InvalidParameter {
+                key: "event_window_s",
+                value: params.event_window_s,
+                requirement: "must be finite and >= 0",
+            });
+        }
         params.solver.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let wind = params
             .wind
             .build(params.wind_table_csv.as_deref(), &mut rng)?;
         let string_mass = s.mass_per_length_kgpm * s.full_length_m;
+        let chute_mass = match &params.parachute {
+            Some(c) => {
+                positive("parachute.canopy_diameter_m", c.canopy_diameter_m)?;
+                positive("parachute.drag_coefficient", c.drag_coefficient)?;
+                positive("parachute.mass_kg", c.mass_kg)?;
+                positive("parachute.inflation_diameters", c.inflation_diameters)?;
+                c.mass_kg
+            }
+            None => 0.0,
+        };
+        let dp = &params.descent;
+        if !(0.0..=1.0).contains(&dp.remnant_mass_share) {
+            return Err(FlightError::InvalidParameter {
+                key: "descent.remnant_mass_share",
+                value: dp.remnant_mass_share,
+                requirement: "must be within 0..=1",
+            });
+        }
+        positive("descent.remnant_drag_area_m2", dp.remnant_drag_area_m2)?;
+        if !dp.ground_height_m.is_finite() || dp.ground_height_m > params.initial.radio_height_m {
+            return Err(FlightError::InvalidParameter {
+                key: "descent.ground_height_m",
+                value: dp.ground_height_m,
+                requirement: "must be finite and not above the radio at launch",
+            });
+        }
+        // The parachute hangs packed under the balloon until the burst: part of the top body.
+        let top_extra = params.balloon.unwinder_mass_kg + chute_mass;
         let (balloon, ball_fixed_mass) = match params.balloon.model {
             BallModel::Gas(bp) => {
-                let payload = params.radio.mass_kg + string_mass + params.balloon.unwinder_mass_kg;
-                let b = Balloon::fill(&bp, payload, &params.atmosphere.air(0.0))?;
-                (Some(b), b.total_mass_kg() + params.balloon.unwinder_mass_kg)
+                let payload = params.radio.mass_kg + string_mass + top_extra;
+                let mut b = Balloon::fill(&bp, payload, &params.atmosphere.air(0.0))?;
+                if dp.burst_scatter {
+                    // Drawn after the gusts, so switching the scatter leaves them alone.
+                    let u: f64 = rng.random();
+                    b.burst_diameter_m =
+                        descent::scattered_burst_diameter_m(b.burst_diameter_m, u);
+                }
+                (Some(b), b.total_mass_kg() + top_extra)
             }
             BallModel::Fixed {
                 diameter_m,
@@ -235,7 +334,7 @@ impl Flight {
             } => {
                 positive("balloon.model.fixed.diameter_m", diameter_m)?;
                 positive("balloon.model.fixed.mass_kg", mass_kg)?;
-                (None, mass_kg + params.balloon.unwinder_mass_kg)
+                (None, mass_kg + top_extra)
             }
         };
         let r = &params.radio;
@@ -263,6 +362,7 @@ impl Flight {
             wind,
             balloon,
             params: params.clone(),
+            descent: None,
         };
         // Initial placement: straight string, statically stretched by the radio's weight.
         let n = s.elements;
@@ -324,7 +424,10 @@ impl Flight {
             solver,
             pending_wind: Vec::new(),
             deployed,
-            ended: false,
+            parachute_reported: false,
+            refine_until_s: f64::NEG_INFINITY,
+            mass_lu: MassMatrixCache::default(),
+            ground: None,
             seed,
         })
     }
@@ -336,7 +439,25 @@ impl Flight {
 
     /// Simulation time, s.
     pub fn time_s(&self) -> f64 {
-        self.solver.time()
+        match &self.ground {
+            Some((.., t)) => *t,
+            None => self.solver.time(),
+        }
+    }
+
+    /// The touchdown, once the radio has landed.
+    pub fn landing(&self) -> Option<Landing> {
+        self.ground.as_ref().map(|g| g.0)
+    }
+
+    /// The balloon's diameter when it burst, if it has, m.
+    pub fn burst_diameter_m(&self) -> Option<f64> {
+        self.sys.descent.map(|d| d.burst_diameter_m)
+    }
+
+    /// When the balloon burst, if it has.
+    pub fn burst_time_s(&self) -> Option<f64> {
+        self.sys.descent.map(|d| d.burst_time_s)
     }
 
     /// Solver work counters.
@@ -368,10 +489,10 @@ impl Flight {
 
     /// Advances by one slab.
     pub fn step(&mut self) -> Result<StepOutcome, FlightError> {
-        if self.ended {
-            return Err(FlightError::Ended {
-                time_s: self.time_s(),
-            });
+        if let Some((.., t)) = &mut self.ground {
+            // On the ground nothing moves; the radio goes on transmitting as time passes.
+            *t += self.sys.params.solver.dt_s;
+            return Ok(StepOutcome::Advanced);
         }
         let t = self.time_s();
         while let Some((tw, _)) = self.pending_wind.first() {
@@ -393,25 +514,224 @@ impl Flight {
         if !self.deployed {
             t_stop = t_stop.min(t_deploy);
         }
+        if t < self.refine_until_s {
+            t_stop = t_stop.min(t + self.sys.params.event_step_s);
+        }
+        // Close to the burst the state before the step is kept, so that the step can be
+        // redone to end at the burst itself: its instant then does not depend on Δt.
+        let saved = self.near_burst().then(|| self.solver.clone());
         self.solver.step_until(&self.sys, t_stop)?;
-        let now = self.time_s();
+        let mut now = self.time_s();
         if !self.deployed && now >= t_deploy - 1e-9 {
             self.deployed = true;
+            self.refine_until_s = now + self.sys.params.event_window_s;
             self.solver.invalidate_jacobian();
             return Ok(StepOutcome::StringDeployed { time_s: now });
         }
-        if let Some(b) = &self.sys.balloon {
-            let z = self.solver.positions()[self.sys.ball_index() + 2];
-            let d: f64 = b.diameter_m(&self.sys.params.atmosphere.air(z));
+        let bi = self.sys.ball_index();
+        let z_top = self.solver.positions()[bi + 2];
+        let (q, v) = (self.solver.positions(), self.solver.velocities());
+        let rate = Self::air_speed(&self.sys, q, v, now);
+        if let Some(d) = &mut self.sys.descent {
+            // The travel grew at the rate the step assumed; the next step grows it at today's.
+            let inflating = d.parachute.is_some() && !d.parachute_open();
+            d.travel_m += d.travel_rate_mps * (now - d.travel_time_s);
+            d.travel_time_s = now;
+            d.travel_rate_mps = rate;
+            if inflating {
+                // The drag area moves fast while the canopy opens: refresh the Jacobian.
+                self.solver.invalidate_jacobian();
+            }
+            if let Some(landing) = self.touchdown() {
+                let mut snap = self.snapshot_at(landing.time_s);
+                snap.radio.velocity_mps = [0.0; 3];
+                snap.radio.acceleration_mps2 = [0.0; 3];
+                snap.radio.angular_velocity_radps = [0.0; 3];
+                snap.radio.position_m = landing.position_m;
+                self.ground = Some((landing, Box::new(snap), now));
+                return Ok(StepOutcome::Landed(landing));
+            }
+            if !self.parachute_reported && self.sys.descent.is_some_and(|d| d.parachute_open()) {
+                self.parachute_reported = true;
+                return Ok(StepOutcome::ParachuteOpen {
+                    time_s: now,
+                    altitude_m: z_top,
+                });
+            }
+        } else if let Some(b) = self.sys.balloon {
+            let mut d: f64 = b.diameter_m(&self.sys.params.atmosphere.air(z_top));
             if b.is_burst(d) {
-                self.ended = true;
+                if let Some(before) = saved {
+                    let t_b = self.burst_instant(&b);
+                    if t_b < now - 1e-9 {
+                        self.solver = before;
+                        while self.solver.time() < t_b - 1e-12 {
+                            self.solver.step_until(&self.sys, t_b)?;
+                        }
+                        now = self.solver.time();
+                        let z = self.solver.positions()[bi + 2];
+                        d = b.diameter_m(&self.sys.params.atmosphere.air(z));
+                    }
+                }
+                let z_top = self.solver.positions()[bi + 2];
+                let (q, v) = (self.solver.positions(), self.solver.velocities());
+                let rate = Self::air_speed(&self.sys, q, v, now);
+                let p = &self.sys.params;
+                let remnant = b.balloon_mass_kg * p.descent.remnant_mass_share;
+                let chute = p.parachute.map_or(0.0, |c| c.mass_kg);
+                let string_mass = p.string.mass_per_length_kgpm * p.string.full_length_m;
+                // The gas leaves with the ball's velocity: the train keeps its velocity.
+                self.sys.ball_mass0 =
+                    remnant + p.balloon.unwinder_mass_kg + chute + string_mass;
+                self.sys.descent = Some(Descent {
+                    burst_time_s: now,
+                    burst_diameter_m: d,
+                    fixed_drag_area_m2: p.descent.remnant_drag_area_m2,
+                    parachute: p.parachute,
+                    travel_m: 0.0,
+                    travel_time_s: now,
+                    travel_rate_mps: rate,
+                });
+                self.solver.invalidate_jacobian();
+                self.refine_until_s = now + self.sys.params.event_window_s;
                 return Ok(StepOutcome::Burst {
                     time_s: now,
-                    altitude_m: z,
+                    altitude_m: z_top,
                 });
             }
         }
         Ok(StepOutcome::Advanced)
+    }
+
+    /// Whether the balloon is within 0.5 % of its burst diameter (before the burst).
+    fn near_burst(&self) -> bool {
+        match (&self.sys.balloon, &self.sys.descent) {
+            (Some(b), None) => {
+                let z = self.solver.positions()[self.sys.ball_index() + 2];
+                let d: f64 = b.diameter_m(&self.sys.params.atmosphere.air(z));
+                d >= 0.995 * b.burst_diameter_m
+            }
+            _ => false,
+        }
+    }
+
+    /// The instant inside the last slab at which the balloon reached its burst diameter
+    /// (bisection on the slab polynomial of its altitude).
+    fn burst_instant(&self, b: &Balloon) -> f64 {
+        let Some(slab) = self.solver.last_slab() else {
+            return self.solver.time();
+        };
+        let bi = self.sys.ball_index();
+        let burst = |t: f64| {
+            let z = slab.coordinate(bi + 2, t)[0];
+            b.is_burst(b.diameter_m(&self.sys.params.atmosphere.air(z)))
+        };
+        let (mut lo, mut hi) = (slab.start_time(), slab.end_time());
+        if burst(lo) {
+            return lo;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if burst(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        hi
+    }
+
+    /// The top body's speed through the air, m/s.
+    fn air_speed(sys: &FlightSystem, q: &[f64], v: &[f64], t: f64) -> f64 {
+        let bi = sys.ball_index();
+        let w = sys.wind.velocity([q[bi], q[bi + 1], q[bi + 2]], t);
+        let u = [v[bi] - w[0], v[bi + 1] - w[1], v[bi + 2] - w[2]];
+        (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
+    }
+
+    /// The radio's touchdown inside the last slab, if its mass centre reached the ground
+    /// height there (the instant by bisection on the slab polynomial).
+    fn touchdown(&self) -> Option<Landing> {
+        let ground = self.sys.params.descent.ground_height_m;
+        let slab = self.solver.last_slab()?;
+        let z = |t: f64| slab.coordinate(RADIO + 2, t)[0];
+        let (mut lo, mut hi) = (slab.start_time(), slab.end_time());
+        if z(hi) > ground {
+            return None;
+        }
+        if z(lo) <= ground {
+            hi = lo;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if z(mid) > ground {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let c = |k: usize| slab.coordinate(RADIO + k, hi);
+        let (x, y, zz) = (c(0), c(1), c(2));
+        Some(Landing {
+            time_s: hi,
+            position_m: [x[0], y[0], zz[0]],
+            touchdown_speed_mps: (x[1] * x[1] + y[1] * y[1] + zz[1] * zz[1]).sqrt(),
+        })
+    }
+
+    /// The accelerations the equations of motion give at (t, q, q̇).
+    ///
+    /// The slab polynomial's own q̈ is only of degree p − 2 (constant within a slab at p = 2),
+    /// so a peak taken from it moves with Δt and even with the Newton tolerance; the equations
+    /// at the converged (t, q, q̇) converge with the solution itself. The residual is linear
+    /// in q̈ with the mass matrix ∂r/∂q̈, which changes little within a slab: it is factored
+    /// once per slab, at the slab's end, and [`ACCELERATION_SWEEPS`] corrections
+    /// q̈ ← q̈ − M⁻¹r(t, q, q̇, q̈) from the polynomial's q̈ converge to round-off. If the mass
+    /// matrix cannot be factored (it always can for the flight) the polynomial's q̈ is kept.
+    fn equation_accelerations(&self, t: f64, q: &[f64], v: &[f64], guess: &[f64]) -> Vec<f64> {
+        let mut cache = self.mass_lu.0.lock().unwrap_or_else(|e| e.into_inner());
+        let key = self.solver.time().to_bits();
+        if cache.as_ref().is_none_or(|c| c.0 != key) {
+            *cache = self.factor_mass_matrix().map(|lu| (key, lu));
+        }
+        let Some((_, lu)) = cache.as_ref() else {
+            return guess.to_vec();
+        };
+        let mut a = guess.to_vec();
+        let mut r = vec![0.0; a.len()];
+        for _ in 0..ACCELERATION_SWEEPS {
+            if self.sys.residual(t, Kinematics { q, v, a: &a }, &mut r).is_err() {
+                return guess.to_vec();
+            }
+            lu.solve(&mut r);
+            for (x, d) in a.iter_mut().zip(&r) {
+                *x -= d;
+            }
+        }
+        if a.iter().all(|x| x.is_finite()) {
+            a
+        } else {
+            guess.to_vec()
+        }
+    }
+
+    /// The mass matrix ∂r/∂q̈ at the solver's current state, factored.
+    fn factor_mass_matrix(&self) -> Option<BandLu> {
+        let (q, v, a) = (
+            self.solver.positions(),
+            self.solver.velocities(),
+            self.solver.accelerations(),
+        );
+        let n = q.len();
+        let w = self.sys.coupling_width();
+        let mut lin = Linearization::zeros(n, w);
+        let mut r = vec![0.0; n];
+        self.sys
+            .linearize(self.solver.time(), Kinematics { q, v, a }, &mut r, &mut lin)
+            .ok()?;
+        let mut lu = BandLu::new(n, w);
+        lu.factor(&lin.m).ok()?;
+        Some(lu)
     }
 
     fn body_state(&self, i0: usize, q: &[f64], v: &[f64], a: &[f64]) -> BodyState {
@@ -428,17 +748,32 @@ impl Flight {
 
     /// Everything observable at [`Flight::time_s`].
     pub fn snapshot(&self) -> Snapshot {
-        self.snapshot_of(
+        if let Some((_, snap, t)) = &self.ground {
+            return Snapshot {
+                time_s: *t,
+                ..(**snap).clone()
+            };
+        }
+        let (t, q, v) = (
             self.time_s(),
             self.solver.positions(),
             self.solver.velocities(),
-            self.solver.accelerations(),
-        )
+        );
+        let a = self.equation_accelerations(t, q, v, self.solver.accelerations());
+        self.snapshot_of(t, q, v, &a)
     }
 
     /// Everything observable at `t_s` inside the last slab (clamped to it), from the slab's
     /// solution polynomials, so outputs land on their own instants whatever the step.
     pub fn snapshot_at(&self, t_s: f64) -> Snapshot {
+        if let Some((landing, snap, t)) = &self.ground {
+            if t_s >= landing.time_s {
+                return Snapshot {
+                    time_s: t_s.min(*t),
+                    ..(**snap).clone()
+                };
+            }
+        }
         let Some(slab) = self.solver.last_slab() else {
             return self.snapshot();
         };
@@ -448,6 +783,7 @@ impl Flight {
         for k in 0..dim {
             [q[k], v[k], a[k]] = slab.coordinate(k, t);
         }
+        let a = self.equation_accelerations(t, &q, &v, &a);
         self.snapshot_of(t, &q, &v, &a)
     }
 
@@ -499,6 +835,16 @@ impl Flight {
     /// The radio at time `t_s` inside the last slab (clamped to it), from the slab's solution
     /// polynomials: the downlink samples its sensors from this.
     pub fn radio_at(&self, t_s: f64) -> RadioSample {
+        if let Some((landing, snap, t)) = &self.ground {
+            if t_s >= landing.time_s {
+                let g = self.sys.params.atmosphere.gravity(snap.radio.position_m[2]);
+                return RadioSample {
+                    time_s: t_s.min(*t),
+                    body: snap.radio,
+                    specific_force_mps2: [0.0, 0.0, g],
+                };
+            }
+        }
         let Some(slab) = self.solver.last_slab() else {
             let s = self.snapshot();
             let g = self.sys.params.atmosphere.gravity(s.radio.position_m[2]);
@@ -510,13 +856,11 @@ impl Flight {
             };
         };
         let t = t_s.clamp(slab.start_time(), slab.end_time());
-        let mut q = [0.0; 7];
-        let mut v = [0.0; 7];
-        let mut a = [0.0; 7];
-        for k in 0..7 {
-            [q[k], v[k], a[k]] = slab.coordinate(RADIO + k, t);
-        }
-        let body = self.body_state(0, &q, &v, &a);
+        let dim = self.solver.positions().len();
+        let (mut q, mut v, mut a) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
+        slab.evaluate(t, &mut q, &mut v, &mut a);
+        let a = self.equation_accelerations(t, &q, &v, &a);
+        let body = self.body_state(RADIO, &q, &v, &a);
         let g = self.sys.params.atmosphere.gravity(q[2]);
         let acc = body.acceleration_mps2;
         RadioSample {
@@ -524,5 +868,44 @@ impl Flight {
             body,
             specific_force_mps2: [acc[0], acc[1], acc[2] + g],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The reported accelerations, from the slab-end mass matrix and two corrections, equal a
+    /// fresh solve with the mass matrix of the sampled instant itself.
+    #[test]
+    fn sampled_accelerations_solve_the_equations_of_motion() {
+        let mut f = Flight::new(FlightParams::paper_takeoff(), 3).unwrap();
+        while f.time_s() < 8.0 {
+            f.step().unwrap();
+        }
+        let slab = f.solver().last_slab().unwrap().clone();
+        let t = slab.start_time() + 0.37 * slab.duration();
+        let n = f.solver().positions().len();
+        let (mut q, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        slab.evaluate(t, &mut q, &mut v, &mut a);
+        let got = f.equation_accelerations(t, &q, &v, &a);
+        let w = f.sys.coupling_width();
+        let mut lin = Linearization::zeros(n, w);
+        let mut r = vec![0.0; n];
+        f.sys
+            .linearize(t, Kinematics { q: &q, v: &v, a: &a }, &mut r, &mut lin)
+            .unwrap();
+        let mut lu = BandLu::new(n, w);
+        lu.factor(&lin.m).unwrap();
+        lu.solve(&mut r);
+        let (mut worst, mut moved) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            let exact = a[i] - r[i];
+            worst = worst.max((got[i] - exact).abs() / (1.0 + exact.abs()));
+            moved = moved.max((a[i] - exact).abs() / (1.0 + exact.abs()));
+        }
+        println!("polynomial q̈ off by {moved:.2e}, reported off by {worst:.2e} (relative)");
+        assert!(moved > 1e-6, "the polynomial's q̈ already solved the equations");
+        assert!(worst < 1e-8, "{worst:e}");
     }
 }

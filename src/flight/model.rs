@@ -1,6 +1,7 @@
 //! The ball–string–radio system as a [`SecondOrderSystem`]: coordinates, residual, exact
 //! derivatives by dual numbers with banded seeding.
 
+use super::descent::Descent;
 use super::params::{BallModel, FlightParams};
 use crate::physics::Scalar;
 use crate::physics::atmosphere::Air;
@@ -268,6 +269,8 @@ pub struct FlightSystem {
     pub(crate) ball_mass0: f64,
     pub(crate) n_el: usize,
     pub(crate) tau_s: f64,
+    /// After the burst: the top body without gas, its remnant and parachute.
+    pub(crate) descent: Option<Descent>,
 }
 
 pub(crate) const RADIO: usize = 0;
@@ -323,6 +326,9 @@ impl FlightSystem {
 
     /// Balloon volume at altitude z (m³).
     pub(crate) fn ball_volume<T: Scalar>(&self, z: T) -> T {
+        if self.descent.is_some() {
+            return T::from(0.0);
+        }
         match (self.params.balloon.model, &self.balloon) {
             (BallModel::Fixed { diameter_m, .. }, _) => {
                 T::from(std::f64::consts::PI / 6.0 * diameter_m.powi(3))
@@ -380,7 +386,7 @@ impl FlightSystem {
         }
         let mid = scale(add(pa[0], pb[0]), T::from(0.5));
         let air = self.params.atmosphere.air(mid[2]);
-        let w = self.wind.velocity(mid, t);
+        let (w, dudt) = self.wind.velocity_and_material_acceleration(mid, t);
         let u = sub(scale(add(pa[1], pb[1]), T::from(0.5)), w);
         let ut = scale(nvec, dot(u, nvec));
         let un = sub(u, ut);
@@ -396,16 +402,17 @@ impl FlightSystem {
         };
         let acc = scale(add(pa[2], pb[2]), T::from(0.5));
         let an = sub(acc, scale(nvec, dot(acc, nvec)));
+        let air_an = sub(dudt, scale(nvec, dot(dudt, nvec)));
         let skin = air.viscosity_pas * (sp.skin_friction_k * std::f64::consts::PI * sp.diameter_m);
         let drag = cd * air.density_kgpm3 * unm * (0.5 * sp.diameter_m);
         let am = air.density_kgpm3 * (std::f64::consts::PI * sp.diameter_m * sp.diameter_m / 4.0);
         // Distributed load times the element length, half to each end.
         let half = l * 0.5;
-        let load = [
-            -(skin * ut[0] + drag * un[0] + am * an[0]) * half,
-            -(skin * ut[1] + drag * un[1] + am * an[1]) * half,
-            -(skin * ut[2] + drag * un[2] + am * an[2]) * half,
-        ];
+        // Inertia of the air across the string: (ρA + Δm)·(Du/Dt)ₙ − Δm·ẍₙ with the displaced
+        // air ρA = Δm = ρπD²/4 per length (a cylinder's added-mass coefficient 1).
+        let load: V3<T> = std::array::from_fn(|c| {
+            -(skin * ut[c] + drag * un[c] + am * (an[c] - air_an[c] * 2.0)) * half
+        });
         [add(load, f), sub(load, f)]
     }
 
@@ -438,16 +445,12 @@ impl FlightSystem {
             let air = self.params.atmosphere.air(Dual64::new(mid[2], 1.0));
             let (rho, mu) = (air.density_kgpm3.re, air.viscosity_pas.re);
             let (drho, dmu) = (air.density_kgpm3.eps, air.viscosity_pas.eps);
-            let md: [DualSVec64<3>; 3] = seeded(mid, 0);
-            let wd = self.wind.velocity(md, t);
-            let w = wd.map(|x| x.re);
-            let wj: [[f64; 3]; 3] = std::array::from_fn(|i| {
-                wd[i]
-                    .eps
-                    .0
-                    .as_ref()
-                    .map_or([0.0; 3], |g| [g[0], g[1], g[2]])
-            });
+            // One pass over the field: the wind, the air's acceleration, their gradients.
+            let jet = self.wind.jet(mid, t, true);
+            let w = jet.velocity;
+            let wj = jet.gradient;
+            let air_a = jet.material_acceleration();
+            let air_aj = jet.material_acceleration_gradient();
             let u = sub(scale(add(pa[1], pb[1]), 0.5), w);
             let su = dot(u, n);
             let ut = scale(n, su);
@@ -467,13 +470,17 @@ impl FlightSystem {
             let k1 = sp.skin_friction_k * std::f64::consts::PI * dia;
             let ka = std::f64::consts::PI * dia * dia / 4.0;
             let (skin, drag, am) = (mu * k1, cd * rho * unm * (0.5 * dia), rho * ka);
-            let g: V3<f64> = std::array::from_fn(|c| skin * ut[c] + drag * un[c] + am * an[c]);
+            let sair = dot(air_a, n);
+            let air_an = sub(air_a, scale(n, sair));
+            let g: V3<f64> = std::array::from_fn(|c| {
+                skin * ut[c] + drag * un[c] + am * (an[c] - 2.0 * air_an[c])
+            });
             (
                 [
-                    rho, mu, drho, dmu, unm, re, cd, dcd, su, sa, k1, ka, skin, drag, am,
+                    rho, mu, drho, dmu, unm, re, cd, dcd, su, sa, k1, ka, skin, drag, am, sair,
                 ],
-                [u, ut, un, acc, an, g],
-                wj,
+                [u, ut, un, acc, an, g, air_a, air_an],
+                [wj, air_aj],
             )
         });
         // Derivatives in the directions (d, midpoint, mean velocity, mean acceleration).
@@ -491,7 +498,7 @@ impl FlightSystem {
             let dn = scale(sub(dd, scale(n, dl)), l.recip());
             let df = add(scale(n, s1 * dl / l0), scale(dn, s));
             let mut dload = [0.0; 3];
-            if let Some((sc, vecs, wj)) = &aero {
+            if let Some((sc, vecs, [wj, air_aj])) = &aero {
                 let [
                     rho,
                     mu,
@@ -508,8 +515,9 @@ impl FlightSystem {
                     skin,
                     drag,
                     am,
+                    sair,
                 ] = *sc;
-                let [u, ut, un, acc, an, g] = *vecs;
+                let [u, ut, un, acc, an, g, air_a, air_an] = *vecs;
                 let dw: V3<f64> = std::array::from_fn(|i| dot(wj[i], dmid));
                 let du = sub(dum, dw);
                 let dsu = dot(dn, u) + dot(n, du);
@@ -524,14 +532,17 @@ impl FlightSystem {
                 let (dskin, dam) = (k1 * dmu, ka * drho);
                 let dsa = dot(dn, acc) + dot(n, dacc);
                 let dan = sub(dacc, add(scale(dn, sa), scale(n, dsa)));
+                let dair: V3<f64> = std::array::from_fn(|i| dot(air_aj[i], dmid));
+                let dsair = dot(dn, air_a) + dot(n, dair);
+                let dair_an = sub(dair, add(scale(dn, sair), scale(n, dsair)));
                 let h = 0.5 * l;
                 for c in 0..3 {
                     let dg = skin * dut[c]
                         + dskin * ut[c]
                         + drag * dun[c]
                         + ddrag * un[c]
-                        + am * dan[c]
-                        + dam * an[c];
+                        + am * (dan[c] - 2.0 * dair_an[c])
+                        + dam * (an[c] - 2.0 * air_an[c]);
                     dload[c] = -(0.5 * dl * g[c] + h * dg);
                 }
             }
@@ -630,17 +641,20 @@ impl FlightSystem {
         let zero = T::from(0.0);
         let air = atm.air(k.x[2]);
         let g = atm.gravity(k.x[2]);
-        let fa = if self.params.aerodynamics {
-            let w = self.wind.velocity(k.x, t);
-            self.aero(air.density_kgpm3, cda, sub(k.xd, w), k.axis[0], b.kappa)
-        } else {
-            [zero; 3]
-        };
         let buoy = air.density_kgpm3 * volume;
+        let (fa, fair) = if self.params.aerodynamics {
+            let (w, dudt) = self.wind.velocity_and_material_acceleration(k.x, t);
+            let drag = self.aero(air.density_kgpm3, cda, sub(k.xd, w), k.axis[0], b.kappa);
+            // The air's inertial force: displaced air (Froude–Krylov) and added mass answer
+            // the air's own acceleration, (ρV + Δm)·Du/Dt; −Δm·ẍ is on the left.
+            (drag, scale(dudt, buoy + added))
+        } else {
+            ([zero; 3], [zero; 3])
+        };
         let mut r = [zero; 7];
         for c in 0..3 {
             let grav = if c == 2 { (buoy - mass) * g } else { zero };
-            let mut rc = k.xdd[c] * (added + mass) - grav - fa[c] - fpt[c];
+            let mut rc = k.xdd[c] * (added + mass) - grav - fa[c] - fair[c] - fpt[c];
             if let Some((fl, vin)) = flux_in {
                 rc += (k.xd[c] - vin[c]) * fl;
             }
@@ -703,10 +717,14 @@ impl FlightSystem {
         }
         let zero = T::from(0.0);
         let vol = self.ball_volume(k.x[2]);
-        let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
-        let area = dia * dia * (std::f64::consts::PI / 4.0);
         let air = self.air(k.x[2]);
-        let cda = if self.params.aerodynamics {
+        let cda = if let (true, Some(d)) = (self.params.aerodynamics, &self.descent) {
+            // No gas: the remnant and the opening parachute (no volume, whose cube root
+            // would have no derivative).
+            T::from(d.drag_area_m2(t))
+        } else if self.params.aerodynamics {
+            let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
+            let area = dia * dia * (std::f64::consts::PI / 4.0);
             let w = self.wind.velocity(k.x, t);
             let speed = norm_reg(sub(k.xd, w));
             let law: DragLaw = self.params.balloon.drag;

@@ -7,6 +7,8 @@ use crate::physics::wind::WindConfig;
 use crate::solver::TdgOptions;
 use serde::Deserialize;
 
+use super::descent::{DescentParams, ParachuteParams};
+
 /// What the ball is: a gas balloon that expands, or a fixed sphere (validation).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
@@ -28,13 +30,9 @@ pub enum BallModel {
 #[serde(default, deny_unknown_fields)]
 pub struct BallParams {
     /// Balloon model (default: a 600 g hydrogen balloon with the Mooney–Rivlin latex film,
-    /// nozzle lift 0.65 kg, nominal burst diameter 6.02 m: with the empirical drag law it climbs
-    /// at 5.2–5.7 m/s to 6 km, drops to 4.24 m/s at the drag transition (6.5 km), speeds up to
-    /// 6.79 m/s at 30–31 km and slows to 6.6 m/s before it bursts at 34.1 km after 1.71 h
-    /// (test `default_flight_ascends_at_4_to_7_mps_bursts_at_25_to_35_km_and_stays_normalised`).
-    /// Without the film (`film: {model: none}`) the same fill would speed up to about 8.2 m/s
-    /// before bursting at about 33 km (closed-form estimate); the anchors' 1.12 kg bursts at
-    /// 30.8 km without the film but climbs at 6.3–9.6 m/s).
+    /// the launch crews' fill of the anchors' table, nozzle lift 1.12 kg for a 0.25 kg
+    /// payload, nominal burst diameter 6.02 m; the ascent it flies is printed by test
+    /// `default_flight_ascends_at_4_to_7_mps_bursts_at_25_to_35_km_and_stays_normalised`).
     #[serde(with = "serde_yaml_ng::with::singleton_map")]
     pub model: BallModel,
     /// Drag law (default: `balloon`, the empirical law).
@@ -59,10 +57,7 @@ pub struct BallParams {
 impl Default for BallParams {
     fn default() -> Self {
         Self {
-            model: BallModel::Gas(BalloonParams {
-                fill: crate::physics::balloon::Fill::NozzleLiftKg(0.65),
-                ..BalloonParams::default()
-            }),
+            model: BallModel::Gas(BalloonParams::default()),
             drag: DragLaw::Balloon,
             added_mass_coefficient: 0.5,
             aero_offset_m: 0.0,
@@ -204,6 +199,18 @@ pub struct FlightParams {
     /// to the paper's τ² normalisation row, which alone leaves | |ε|² − 1 | near 1e-5 here;
     /// see src/solver/numerics.md) (default: `true`).
     pub euler_projection: bool,
+    /// Slab length right after the events that jerk the train (the string's snap when the
+    /// unwinder stops, the burst and the parachute's opening), s (default: `0.01`): the
+    /// radio bounces on the string at a period of about 0.2 s there, which the nominal Δt
+    /// cannot resolve, so its peak acceleration would depend on Δt.
+    pub event_step_s: f64,
+    /// How long after such an event the slabs stay at `event_step_s`, s (default: `8.0`).
+    pub event_window_s: f64,
+    /// The parachute between the balloon and the line (default: a 0.35 m canopy; `null`: a
+    /// train without one, whose remnant alone slows the fall).
+    pub parachute: Option<ParachuteParams>,
+    /// Burst, descent and the ground ([`DescentParams`]).
+    pub descent: DescentParams,
     /// Wind CSV text for `wind.kind: table` (not from YAML; the caller reads the file).
     #[serde(skip)]
     pub wind_table_csv: Option<String>,
@@ -222,6 +229,10 @@ impl Default for FlightParams {
             aerodynamics: true,
             normalisation_alpha: 0.1,
             euler_projection: true,
+            event_step_s: 0.01,
+            event_window_s: 8.0,
+            parachute: Some(ParachuteParams::default()),
+            descent: DescentParams::default(),
             wind_table_csv: None,
         }
     }
@@ -273,14 +284,26 @@ impl FlightParams {
                 radio_offset_m: [3.0, 0.0],
                 ..InitialParams::default()
             },
+            parachute: None,
             ..Self::default()
         }
+    }
+
+    /// The train the take-off scenarios were validated with: balloon–line–radio, no
+    /// parachute, 0.65 kg nozzle lift (slower than the crews' fill, as the paper's flight).
+    fn before_issue_9() -> Self {
+        let mut p = Self::default();
+        p.parachute = None;
+        if let BallModel::Gas(b) = &mut p.balloon.model {
+            b.fill = crate::physics::balloon::Fill::NozzleLiftKg(0.65);
+        }
+        p
     }
 
     /// The paper's take-off run (Figures 4–5): wind (15) with gusts, a 30 m string paid out at
     /// 0.5 m/s from 3 m.
     pub fn paper_takeoff() -> Self {
-        let mut p = Self::default();
+        let mut p = Self::before_issue_9();
         p.wind.kind = crate::physics::wind::WindKind::Paper;
         p.wind.gusts.enabled = true;
         p.string.full_length_m = 30.0;
@@ -293,7 +316,7 @@ impl FlightParams {
     /// flight with strong gusts (σ = 1.8 m/s per component, Dryden L = 100 m, 0.01–2 Hz) on a
     /// 50 m string, in which the radio's specific force exceeds 2 g in some intervals only.
     pub fn gusty_accel() -> Self {
-        let mut p = Self::default();
+        let mut p = Self::before_issue_9();
         p.string.full_length_m = 50.0;
         p.wind.gusts.enabled = true;
         p.wind.gusts.sigma_mps = 1.8;

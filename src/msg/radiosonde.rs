@@ -75,6 +75,8 @@ impl FlightEvent {
     pub const BURST: u8 = 4;
     pub const WIND_REJECTED: u8 = 5;
     pub const SHUTDOWN: u8 = 6;
+    pub const PARACHUTE_OPEN: u8 = 7;
+    pub const LANDED: u8 = 8;
 }
 
 /// `radiosonde_msgs/msg/WindField`: a vertical profile of the wind.

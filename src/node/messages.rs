@@ -217,6 +217,22 @@ pub fn flight_event(event: &Event, stamp: Time) -> FlightEvent {
             f64::NAN,
             format!("burst at {altitude_m:.0} m, diameter {diameter_m:.2} m"),
         ),
+        Event::ParachuteOpen { altitude_m } => (
+            FlightEvent::PARACHUTE_OPEN,
+            f64::NAN,
+            format!("parachute open at {altitude_m:.0} m"),
+        ),
+        Event::Landed {
+            position_m: [x, y, z],
+            touchdown_speed_mps,
+        } => (
+            FlightEvent::LANDED,
+            f64::NAN,
+            format!(
+                "landed at ({x:.0}, {y:.0}, {z:.0}) m from the launch point, touchdown speed \
+                 {touchdown_speed_mps:.2} m/s"
+            ),
+        ),
         Event::WindRejected { reason } => (FlightEvent::WIND_REJECTED, f64::NAN, reason.clone()),
         Event::Shutdown { reason } => (FlightEvent::SHUTDOWN, f64::NAN, reason.clone()),
     };

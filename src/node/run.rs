@@ -16,9 +16,10 @@
 //! - publisher → recorder: bounded; when full, the publisher waits (the recording loses
 //!   nothing).
 //!
-//! Shutdown (signal, duration, burst): the flight thread stops stepping, emits the final state
-//! and a shutdown event and closes its channel; the publisher drains it, then Zenoh is closed
-//! (its liveliness tokens vanish at once), then DDS, then the recording is finished.
+//! Shutdown (signal, duration, the end of the flight after landing): the flight thread stops
+//! stepping, emits the final state and a shutdown event and closes its channel; the publisher
+//! drains it, then Zenoh is closed (its liveliness tokens vanish at once), then DDS, then the
+//! recording is finished.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -62,8 +63,8 @@ pub struct RunOptions {
     pub dds: Option<DdsOptions>,
     /// Zenoh, if on.
     pub zenoh: Option<ZenohOptions>,
-    /// Keep the node up after burst until a signal.
-    pub keep_running_after_burst: bool,
+    /// Keep the node up after the flight has ended (after landing) until a signal.
+    pub keep_running_after_landing: bool,
 }
 
 /// What a run did.
@@ -115,7 +116,8 @@ struct Counters {
     max_lag_us: AtomicU64,
 }
 
-/// Runs the node until `shutdown` is cancelled, the duration is reached, or burst.
+/// Runs the node until `shutdown` is cancelled, the duration is reached, or the flight ends
+/// (landing plus `downlink.after_landing_s`).
 pub async fn run(
     loaded: Loaded,
     mut twin: Twin,
@@ -393,13 +395,15 @@ fn fly(
             break "publisher stopped".to_owned();
         }
         if twin.ended().is_some() {
-            if options.keep_running_after_burst {
-                tracing::info!("burst; keep_running_after_burst is set: waiting for a signal");
+            if options.keep_running_after_landing {
+                tracing::info!(
+                    "landed and transmitted; keep_running_after_landing is set: waiting for a signal"
+                );
                 while !shutdown.is_cancelled() {
                     std::thread::sleep(Duration::from_millis(50));
                 }
             }
-            break "burst".to_owned();
+            break "landed".to_owned();
         }
         if twin.time_s() >= horizon {
             break "duration reached".to_owned();

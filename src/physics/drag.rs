@@ -23,10 +23,19 @@ pub const CYLINDER_RE_RANGE: (f64, f64) = (1.0, 2e5);
 pub const BALLOON_CD_SUBCRITICAL: f64 = 0.425;
 /// Empirical balloon law: C_D above the transition.
 pub const BALLOON_CD_SUPERCRITICAL: f64 = 0.225;
-/// Empirical balloon law: Reynolds number where C_D starts to fall.
-pub const BALLOON_RE_TRANSITION: f64 = 3.3e5;
-/// Empirical balloon law: width in Re over which C_D falls linearly.
-pub const BALLOON_RE_TRANSITION_WIDTH: f64 = 0.36e5;
+/// Empirical balloon law: Reynolds number where C_D starts to fall from the sub-critical level.
+pub const BALLOON_RE_TRANSITION: f64 = 1.74e5;
+/// Empirical balloon law: ratio of the Reynolds numbers where the fall ends and where it
+/// starts (the fall ends at 6.96e5).
+///
+/// The fitted law of the anchors falls linearly over ΔRe = 0.36e5 after 3.3e5: the drag force
+/// ½ρAC_D·u² ∝ C_D·Re² then falls by a third as the speed rises, so the terminal speed is
+/// bistable. Spread over a factor r in Re as a smoothstep in (ln Re, ln C_D), the steepest
+/// slope is d ln C_D/d ln Re = −1.5·ln(0.425/0.225)/ln r; the force rises with speed while
+/// that stays above −2 (r > 1.61). r = 4 (−0.69) also keeps the speed's answer to the falling
+/// density smooth: the climb changes by less than 0.4 m/s per km across the transition. The
+/// transition keeps the old fit's geometric centre (3.48e5).
+pub const BALLOON_RE_TRANSITION_RATIO: f64 = 4.0;
 
 /// Drag coefficient of a body as a function of its Reynolds number Re = ρ|u|D/μ.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
@@ -38,11 +47,14 @@ pub enum DragLaw {
     /// `C_D = 24/Re + 2.6(Re/5)/(1 + (Re/5)^1.52) + 0.411(Re/2.63e5)^−7.94/(1 + (Re/2.63e5)^−8)
     /// + Re^0.80/4.61e5`.
     ///
-    /// It has the drag crisis (C_D ≈ 0.09 just above 4e5), which makes a balloon climb too fast
-    /// in the troposphere; prefer [`DragLaw::Balloon`] for flights.
+    /// It has the drag crisis (C_D ≈ 0.09 just above 4e5), across which the drag force falls as
+    /// the speed rises: a balloon may not fly with it (see [`DragLaw::BALLOON_LAWS`]); it is
+    /// the paper's reference curve.
     Sphere,
-    /// Empirical law fitted to sounding-balloon flights: 0.425 below Re = 3.3e5, falling linearly
-    /// over ΔRe = 0.36e5 to 0.225 above (scatter ±0.05). The default.
+    /// Empirical law fitted to sounding-balloon flights: 0.425 sub-critical, 0.225
+    /// super-critical (scatter ±0.05), with a smooth (C¹) fall between Re = 1.74e5 and 6.96e5
+    /// along which the drag force still rises with speed (see [`BALLOON_RE_TRANSITION_RATIO`]).
+    /// The default.
     #[default]
     Balloon,
     /// A constant coefficient.
@@ -87,6 +99,16 @@ impl TryFrom<DragLawConfig> for DragLaw {
 }
 
 impl DragLaw {
+    /// The laws a balloon may fly with (any constant coefficient stands for the constant law):
+    /// those whose drag force rises with speed. The smooth sphere's drag crisis lowers the
+    /// force by about half between Re 2.5e5 and 3.5e5, so its terminal speed is not unique.
+    pub const BALLOON_LAWS: [DragLaw; 2] = [DragLaw::Balloon, DragLaw::Constant { cd: 0.0 }];
+
+    /// Whether a balloon may fly with this law (see [`DragLaw::BALLOON_LAWS`]).
+    pub fn is_balloon_law(&self) -> bool {
+        !matches!(self, Self::Sphere)
+    }
+
     /// The drag coefficient at Reynolds number `reynolds` (≥ 0).
     pub fn cd<T: Scalar>(&self, reynolds: T) -> T {
         match *self {
@@ -120,14 +142,18 @@ fn morrison<T: Scalar>(re: T) -> T {
 
 fn balloon_cd<T: Scalar>(reynolds: T) -> T {
     let r = reynolds.re();
+    let end = BALLOON_RE_TRANSITION * BALLOON_RE_TRANSITION_RATIO;
     if r <= BALLOON_RE_TRANSITION {
         T::from(BALLOON_CD_SUBCRITICAL)
-    } else if r >= BALLOON_RE_TRANSITION + BALLOON_RE_TRANSITION_WIDTH {
+    } else if r >= end {
         T::from(BALLOON_CD_SUPERCRITICAL)
     } else {
-        let slope =
-            (BALLOON_CD_SUPERCRITICAL - BALLOON_CD_SUBCRITICAL) / BALLOON_RE_TRANSITION_WIDTH;
-        (reynolds - BALLOON_RE_TRANSITION) * slope + BALLOON_CD_SUBCRITICAL
+        // Smoothstep 3x² − 2x³ of x = ln(Re/Re₁)/ln r between the levels' logarithms: C¹ at
+        // both ends, steepest in the middle.
+        let x = (reynolds / BALLOON_RE_TRANSITION).ln() / BALLOON_RE_TRANSITION_RATIO.ln();
+        let s = x * x * (x * -2.0 + 3.0);
+        let drop = (BALLOON_CD_SUPERCRITICAL / BALLOON_CD_SUBCRITICAL).ln();
+        (s * drop).exp() * BALLOON_CD_SUBCRITICAL
     }
 }
 
@@ -184,6 +210,48 @@ mod tests {
             let cd = cylinder_normal_cd(re);
             assert!((cd - prev).abs() <= 0.02 * prev, "cylinder jumps at {re}");
             prev = cd;
+        }
+    }
+
+    /// Issue 9: the drag force ½ρA·C_D·u² ∝ C_D(Re)·Re² at fixed air and size must rise with
+    /// speed for every balloon drag law offered, or the terminal speed is not unique.
+    #[test]
+    fn every_balloon_drag_law_gives_a_force_rising_with_speed_over_re_1e3_to_1e7() {
+        for law in DragLaw::BALLOON_LAWS.map(|l| match l {
+            DragLaw::Constant { .. } => DragLaw::Constant { cd: 0.27 },
+            l => l,
+        }) {
+            let force = |re: f64| law.cd(re) * re * re;
+            let n = 100_000;
+            let mut prev = force(1e3);
+            let mut worst = f64::INFINITY;
+            for i in 1..=n {
+                let re = 10f64.powf(3.0 + 4.0 * i as f64 / n as f64);
+                let f = force(re);
+                worst = worst.min(f / prev);
+                assert!(f > prev, "{law:?}: force falls at Re = {re:.4e}");
+                prev = f;
+                // The local slope too (dual numbers): d ln(C_D·Re²)/d ln Re > 0.
+                let d = law.cd(Dual64::from_re(re).derivative());
+                assert!(2.0 + re * d.eps / d.re > 0.0, "{law:?} at Re = {re:.4e}");
+            }
+            println!("{law:?}: smallest ratio of neighbouring forces {worst:.6}");
+        }
+        // Why the smooth sphere is not offered for a balloon: its drag crisis.
+        let f = |re: f64| DragLaw::Sphere.cd(re) * re * re;
+        assert!(f(3.5e5) < f(2.5e5), "the sphere's crisis no longer lowers the force");
+    }
+
+    #[test]
+    fn balloon_law_keeps_the_fitted_levels_and_is_c1() {
+        let end = BALLOON_RE_TRANSITION * BALLOON_RE_TRANSITION_RATIO;
+        assert_eq!(balloon_cd(BALLOON_RE_TRANSITION * 0.99), 0.425);
+        assert_eq!(balloon_cd(end * 1.01), 0.225);
+        for re in [BALLOON_RE_TRANSITION, end] {
+            for side in [1.0 - 1e-9, 1.0 + 1e-9] {
+                let d = balloon_cd(Dual64::from_re(re * side).derivative()).eps;
+                assert!(d.abs() < 1e-12, "slope {d} at Re = {re}");
+            }
         }
     }
 

@@ -23,6 +23,7 @@ use serde::Deserialize;
 use wide::f64x4;
 
 use super::Scalar;
+use super::wind::FieldJet;
 
 /// Parameters of the gust field. Keys of the launch config's `wind.gusts` block.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -135,12 +136,17 @@ pub fn dryden_spectrum(sigma_mps: f64, length_scale_m: f64, omega_radpm: f64) ->
     sigma_mps * sigma_mps * (length_scale_m / PI) * (1.0 + 3.0 * lo2) / (1.0 + lo2).powi(2)
 }
 
+/// One plane wave of a gust field: velocity `amplitude · cos(k·x − ω·t + φ)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Component {
-    wave_vector_radpm: [f64; 3],
-    angular_frequency_radps: f64,
-    phase_rad: f64,
-    amplitude_mps: [f64; 3],
+pub struct GustWave {
+    /// Wave vector k, rad/m.
+    pub wave_vector_radpm: [f64; 3],
+    /// Angular frequency ω, rad/s.
+    pub angular_frequency_radps: f64,
+    /// Phase φ, rad.
+    pub phase_rad: f64,
+    /// Velocity amplitude (east, north, up), m/s.
+    pub amplitude_mps: [f64; 3],
 }
 
 /// sin and cos of four angles, |x| < 2²⁰·π/2, to within a few 1e-16.
@@ -216,9 +222,9 @@ struct Blocks {
 }
 
 impl Blocks {
-    fn new(components: &[Component]) -> Self {
+    fn new(components: &[GustWave]) -> Self {
         let nb = components.len().div_ceil(LANES);
-        let lane = |f: &dyn Fn(&Component) -> f64| -> Vec<f64x4> {
+        let lane = |f: &dyn Fn(&GustWave) -> f64| -> Vec<f64x4> {
             (0..nb)
                 .map(|b| {
                     f64x4::from_array(std::array::from_fn(|l| {
@@ -245,6 +251,15 @@ pub struct Gusts {
 }
 
 impl Gusts {
+    /// A field of the given waves as they are (no spectrum, no scaling): known fields for
+    /// validation, e.g. a uniform wind oscillating in time (k = 0).
+    pub fn from_waves(waves: &[GustWave]) -> Self {
+        Self {
+            len: waves.len(),
+            blocks: Arc::new(Blocks::new(waves)),
+        }
+    }
+
     /// Samples a gust field from a seed (its own ChaCha8 stream).
     pub fn from_seed(params: &GustParams, seed: u64) -> Result<Self, GustError> {
         Self::sample(params, &mut ChaCha8Rng::seed_from_u64(seed))
@@ -267,7 +282,7 @@ impl Gusts {
             // Log-stratified sampling: slice i covers dΩ ≈ Ω·dln.
             let variance = dryden_spectrum(1.0, params.length_scale_m, omega_s) * omega_s * dln;
             let a = (2.0 * variance).sqrt();
-            raw.push(Component {
+            raw.push(GustWave {
                 wave_vector_radpm: k_dir.map(|c| c * omega_s),
                 angular_frequency_radps: omega_t,
                 phase_rad: phase,
@@ -365,6 +380,58 @@ impl Gusts {
             v.map(|a| a.reduce_add()),
             g.map(|row| row.map(|a| a.reduce_add())),
         )
+    }
+}
+
+impl Gusts {
+    /// The field's [`FieldJet`] at a plain position `x` and `t_s`: one pass of the cosines
+    /// for the velocity and every derivative the air's acceleration needs; `second_order` adds
+    /// the spatial Hessian (for the exact Jacobian of the convective acceleration).
+    pub fn jet(&self, x: [f64; 3], t_s: f64, second_order: bool) -> FieldJet {
+        let bl = &*self.blocks;
+        let z = f64x4::splat(0.0);
+        let (mut v, mut vt) = ([z; 3], [z; 3]);
+        let (mut g, mut gt) = ([[z; 3]; 3], [[z; 3]; 3]);
+        let mut h = [[[z; 3]; 3]; 3];
+        for b in 0..bl.omega.len() {
+            let (sin, cos) = sin_cos4(self.phases(b, x, t_s));
+            let k = [bl.k[0][b], bl.k[1][b], bl.k[2][b]];
+            for i in 0..3 {
+                let a = bl.amp[i][b];
+                let (ac, as_) = (a * cos, a * sin);
+                let w = bl.omega[b];
+                v[i] = a.mul_add(cos, v[i]);
+                vt[i] += as_ * w;
+                for j in 0..3 {
+                    g[i][j] = (-as_).mul_add(k[j], g[i][j]);
+                    gt[i][j] = (ac * w).mul_add(k[j], gt[i][j]);
+                    if second_order {
+                        for l in j..3 {
+                            h[i][j][l] = (-ac * k[j]).mul_add(k[l], h[i][j][l]);
+                        }
+                    }
+                }
+            }
+        }
+        let r = |a: f64x4| a.reduce_add();
+        let mut hessian = [[[0.0; 3]; 3]; 3];
+        if second_order {
+            for i in 0..3 {
+                for j in 0..3 {
+                    for l in j..3 {
+                        hessian[i][j][l] = r(h[i][j][l]);
+                        hessian[i][l][j] = hessian[i][j][l];
+                    }
+                }
+            }
+        }
+        FieldJet {
+            velocity: v.map(r),
+            gradient: g.map(|row| row.map(r)),
+            time_derivative: vt.map(r),
+            time_derivative_gradient: gt.map(|row| row.map(r)),
+            hessian,
+        }
     }
 }
 

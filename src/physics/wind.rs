@@ -5,7 +5,10 @@
 //! Axes everywhere: x east, y north, z up, from the launch point. The paper's x₁, x₂ are
 //! horizontal without a stated compass direction; they are taken here as east and north.
 
+use std::any::TypeId;
 use std::sync::Arc;
+
+use num_dual::Dual2_64;
 
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
@@ -387,6 +390,120 @@ impl Wind {
     }
 }
 
+/// A velocity field and the derivatives the air's acceleration needs, at one plain position
+/// and time: v, ∂vᵢ/∂xⱼ, ∂vᵢ/∂t, ∂²vᵢ/∂t∂xⱼ and (when asked) ∂²vᵢ/∂xⱼ∂xₗ.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FieldJet {
+    /// Velocity, m/s.
+    pub velocity: [f64; 3],
+    /// ∂vᵢ/∂xⱼ, 1/s.
+    pub gradient: [[f64; 3]; 3],
+    /// ∂vᵢ/∂t, m/s².
+    pub time_derivative: [f64; 3],
+    /// ∂²vᵢ/∂t∂xⱼ, 1/(m·s)·m/s = 1/s².
+    pub time_derivative_gradient: [[f64; 3]; 3],
+    /// ∂²vᵢ/∂xⱼ∂xₗ, 1/(m·s) (zero unless asked for).
+    pub hessian: [[[f64; 3]; 3]; 3],
+}
+
+/// `value + J·(position − x)` on the scalar: exact first derivatives by the chain rule from a
+/// plain value and its gradient.
+fn chained<T: Scalar>(value: [f64; 3], grad: [[f64; 3]; 3], position: [T; 3], x: [f64; 3]) -> [T; 3] {
+    if TypeId::of::<T>() == TypeId::of::<f64>() {
+        return value.map(T::from);
+    }
+    let dx: [T; 3] = std::array::from_fn(|j| position[j] - x[j]);
+    std::array::from_fn(|i| {
+        T::from(value[i]) + dx[0] * grad[i][0] + dx[1] * grad[i][1] + dx[2] * grad[i][2]
+    })
+}
+
+impl Wind {
+    /// The whole field's [`FieldJet`] at a plain position: the mean profile (steady, a function
+    /// of z alone, differentiated by second-order duals) plus the gusts (analytic). Every
+    /// component of the wind adds its part here, so that [`Wind::local_acceleration`] and
+    /// [`Wind::material_acceleration`] see it.
+    pub fn jet(&self, x: [f64; 3], t_s: f64, second_order: bool) -> FieldJet {
+        let mut j = match &self.gusts {
+            Some(g) => g.jet(x, t_s, second_order),
+            None => FieldJet::default(),
+        };
+        let m = self.mean_velocity(Dual2_64::from_re(x[2]).derivative());
+        for i in 0..3 {
+            j.velocity[i] += m[i].re;
+            j.gradient[i][2] += m[i].v1;
+            if second_order {
+                j.hessian[i][2][2] += m[i].v2;
+            }
+        }
+        j
+    }
+
+    /// Local time derivative ∂u/∂t of the air velocity (east, north, up) at `position_m` and
+    /// `t_s`, m/s², generic like [`Wind::velocity`] (exact first derivatives with respect to
+    /// the position on dual numbers). The mean profiles are steady; the gusts' part is
+    /// analytic. A wind component that varies in time contributes through [`Wind::jet`].
+    pub fn local_acceleration<T: Scalar>(&self, position_m: [T; 3], t_s: f64) -> [T; 3] {
+        let x = position_m.map(|p| p.re());
+        if self.gusts.is_none() {
+            return [T::from(0.0); 3];
+        }
+        let j = self.jet(x, t_s, false);
+        chained(j.time_derivative, j.time_derivative_gradient, position_m, x)
+    }
+
+    /// Material acceleration of the air Du/Dt = ∂u/∂t + (∇u)·u at `position_m` and `t_s`,
+    /// m/s², with exact first derivatives with respect to the position on dual numbers: what
+    /// the air's inertial forces on a body, (ρV + Δm)·Du/Dt, are made of.
+    pub fn material_acceleration<T: Scalar>(&self, position_m: [T; 3], t_s: f64) -> [T; 3] {
+        self.velocity_and_material_acceleration(position_m, t_s).1
+    }
+
+    /// [`Wind::velocity`] and [`Wind::material_acceleration`] from one pass over the field.
+    pub fn velocity_and_material_acceleration<T: Scalar>(
+        &self,
+        position_m: [T; 3],
+        t_s: f64,
+    ) -> ([T; 3], [T; 3]) {
+        let x = position_m.map(|p| p.re());
+        let plain = TypeId::of::<T>() == TypeId::of::<f64>();
+        let j = self.jet(x, t_s, !plain);
+        let value = j.material_acceleration();
+        if plain {
+            return (j.velocity.map(T::from), value.map(T::from));
+        }
+        (
+            chained(j.velocity, j.gradient, position_m, x),
+            chained(value, j.material_acceleration_gradient(), position_m, x),
+        )
+    }
+}
+
+impl FieldJet {
+    /// Du/Dt = ∂u/∂t + (∇u)·u, m/s².
+    pub fn material_acceleration(&self) -> [f64; 3] {
+        let (v, g) = (self.velocity, self.gradient);
+        std::array::from_fn(|i| {
+            self.time_derivative[i] + g[i][0] * v[0] + g[i][1] * v[1] + g[i][2] * v[2]
+        })
+    }
+
+    /// ∂(Du/Dt)ᵢ/∂xₗ = ∂²uᵢ/∂t∂xₗ + Σₖ(∂²uᵢ/∂xₖ∂xₗ·uₖ + ∂uᵢ/∂xₖ·∂uₖ/∂xₗ), 1/s²; needs the
+    /// Hessian (a jet taken with `second_order`).
+    pub fn material_acceleration_gradient(&self) -> [[f64; 3]; 3] {
+        let (v, g) = (self.velocity, self.gradient);
+        std::array::from_fn(|i| {
+            std::array::from_fn(|l| {
+                let mut s = self.time_derivative_gradient[i][l];
+                for k in 0..3 {
+                    s += self.hessian[i][k][l] * v[k] + g[i][k] * g[k][l];
+                }
+                s
+            })
+        })
+    }
+}
+
 fn paper_polynomial<T: Scalar>(z_m: T) -> [T; 3] {
     let zr = z_m.re();
     let s = if zr <= 0.0 {
@@ -455,7 +572,7 @@ impl WindConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_dual::Dual64;
+    use num_dual::{Dual64, DualSVec64};
 
     #[test]
     fn profile_derivative_matches_finite_difference() {
@@ -474,6 +591,74 @@ mod tests {
                 for k in 0..3 {
                     let fd = (a[k] - b[k]) / (2.0 * h);
                     assert!((d[k].eps - fd).abs() < 1e-6, "{w:?} z={z} k={k}");
+                }
+            }
+        }
+    }
+
+    /// The air's accelerations against finite differences of the velocity field, and their
+    /// dual-number position derivatives against finite differences of themselves.
+    #[test]
+    fn local_and_material_accelerations_match_finite_differences() {
+        let gusts = Gusts::from_seed(
+            &GustParams {
+                enabled: true,
+                sigma_mps: 0.8,
+                ..GustParams::default()
+            },
+            3,
+        )
+        .unwrap();
+        let table =
+            WindTable::from_rows(&[[0.0, 1.0, 2.0, 0.2], [5000.0, 14.0, -1.0, 0.5]]).unwrap();
+        for w in [
+            Wind::profile(DefaultProfile::default()).with_gusts(gusts.clone()),
+            Wind::table(table).with_gusts(gusts),
+        ] {
+            let (x, t) = ([30.0, -12.0, 1500.0], 41.0);
+            let (h, ht) = (1e-3, 1e-4);
+            let v = |x: [f64; 3], t: f64| w.velocity(x, t);
+            let u = v(x, t);
+            let local: [f64; 3] = w.local_acceleration(x, t);
+            let material: [f64; 3] = w.material_acceleration(x, t);
+            for i in 0..3 {
+                let dt = (v(x, t + ht)[i] - v(x, t - ht)[i]) / (2.0 * ht);
+                let mut conv = 0.0;
+                for (k, uk) in u.iter().enumerate() {
+                    let (mut a, mut b) = (x, x);
+                    a[k] += h;
+                    b[k] -= h;
+                    conv += (v(a, t)[i] - v(b, t)[i]) / (2.0 * h) * uk;
+                }
+                assert!((local[i] - dt).abs() < 1e-6, "local {i}: {} vs {dt}", local[i]);
+                let want = dt + conv;
+                assert!(
+                    (material[i] - want).abs() < 1e-5 * (1.0 + want.abs()),
+                    "material {i}: {} vs {want}",
+                    material[i]
+                );
+            }
+            let xd: [DualSVec64<3>; 3] =
+                std::array::from_fn(|k| DualSVec64::<3>::from_re(x[k]).derivative(k));
+            for (f, name) in [
+                (&Wind::local_acceleration::<DualSVec64<3>> as &dyn Fn(_, _, _) -> _, "local"),
+                (&Wind::material_acceleration::<DualSVec64<3>>, "material"),
+            ] {
+                let d: [DualSVec64<3>; 3] = f(&w, xd, t);
+                for l in 0..3 {
+                    let (mut a, mut b) = (x, x);
+                    a[l] += h;
+                    b[l] -= h;
+                    let (fa, fb): ([f64; 3], [f64; 3]) = if name == "local" {
+                        (w.local_acceleration(a, t), w.local_acceleration(b, t))
+                    } else {
+                        (w.material_acceleration(a, t), w.material_acceleration(b, t))
+                    };
+                    for i in 0..3 {
+                        let fd = (fa[i] - fb[i]) / (2.0 * h);
+                        let got = d[i].eps.0.as_ref().map_or(0.0, |g| g[l]);
+                        assert!((got - fd).abs() < 1e-5, "{name} ∂{i}/∂x{l}: {got} vs {fd}");
+                    }
                 }
             }
         }

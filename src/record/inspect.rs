@@ -79,6 +79,10 @@ pub struct Inspection {
     pub events: std::collections::BTreeMap<String, u64>,
     /// The burst, if recorded.
     pub burst: Option<Burst>,
+    /// The parachute's opening, if recorded (altitude of the top body).
+    pub parachute_open: Option<Burst>,
+    /// The landing, if recorded (altitude of the radio).
+    pub landing: Option<Burst>,
     /// Highest acceleration of the radio (the largest of the sources present).
     pub peak_acceleration: Option<Peak>,
     /// The acceleration limit, m/s², from the exceedance events' text.
@@ -96,6 +100,8 @@ fn event_name(kind: u8) -> &'static str {
         FlightEvent::ACCEL_LIMIT_EXCEEDED => "accel_limit_exceeded",
         FlightEvent::ACCEL_LIMIT_CLEARED => "accel_limit_cleared",
         FlightEvent::BURST => "burst",
+        FlightEvent::PARACHUTE_OPEN => "parachute_open",
+        FlightEvent::LANDED => "landed",
         FlightEvent::WIND_REJECTED => "wind_rejected",
         FlightEvent::SHUTDOWN => "shutdown",
         _ => "unknown",
@@ -152,6 +158,7 @@ pub fn inspect(rec: &Recording) -> Inspection {
     let mut exceedances: Vec<Exceedance> = Vec::new();
     let mut limit = None;
     let mut burst = None;
+    let (mut parachute_open, mut landing) = (None, None);
     let mut peak: Option<Peak> = None;
     let raise = |p: Peak, peak: &mut Option<Peak>| {
         if p.mps2.is_finite() && peak.as_ref().is_none_or(|q| p.mps2 > q.mps2) {
@@ -217,6 +224,28 @@ pub fn inspect(rec: &Recording) -> Inspection {
                     &mut peak,
                 );
             }
+            FlightEvent::PARACHUTE_OPEN if parachute_open.is_none() => {
+                let altitude_m = states
+                    .iter()
+                    .min_by_key(|(ts, _)| ts.abs_diff(*t))
+                    .map(|(_, s)| s.ball_pose.position.z);
+                parachute_open = Some(Burst {
+                    t_s: rel(*t),
+                    altitude_m,
+                    detail: e.detail.clone(),
+                });
+            }
+            FlightEvent::LANDED if landing.is_none() => {
+                let altitude_m = states
+                    .iter()
+                    .min_by_key(|(ts, _)| ts.abs_diff(*t))
+                    .map(|(_, s)| s.radio_pose.position.z);
+                landing = Some(Burst {
+                    t_s: rel(*t),
+                    altitude_m,
+                    detail: e.detail.clone(),
+                });
+            }
             FlightEvent::BURST if burst.is_none() => {
                 let altitude_m = states
                     .iter()
@@ -246,6 +275,8 @@ pub fn inspect(rec: &Recording) -> Inspection {
         topics,
         events: event_counts,
         burst,
+        parachute_open,
+        landing,
         peak_acceleration: peak,
         acceleration_limit_mps2: limit,
         exceedances,
@@ -294,6 +325,22 @@ impl std::fmt::Display for Inspection {
                 b.detail
             )?,
             None => writeln!(f, "  burst         none recorded")?,
+        }
+        for (name, m, what) in [
+            ("parachute", &self.parachute_open, "top body"),
+            ("landing  ", &self.landing, "radio"),
+        ] {
+            if let Some(b) = m {
+                writeln!(
+                    f,
+                    "  {name}     t = {:.1} s{}: {}",
+                    b.t_s,
+                    b.altitude_m
+                        .map(|z| format!(", {what} at {z:.0} m"))
+                        .unwrap_or_default(),
+                    b.detail
+                )?;
+            }
         }
         match &self.peak_acceleration {
             Some(p) => writeln!(

@@ -5,10 +5,11 @@
 //! Order of work in [`Twin::advance_to`]: emit every output due up to the flight's current
 //! time (acceleration samples, state samples, frames, merged by time; samples before frames
 //! at equal times so a frame sees its whole second), then take one flight step, until the
-//! target time or burst. Outputs are evaluated from the last slab's solution polynomials, so
+//! target time or the flight's end (landing plus the transmission after it). Outputs are evaluated from the last slab's solution polynomials, so
 //! they land on their own instants whatever the step size.
 
 pub mod output;
+pub mod summary;
 
 pub use output::{BodySample, Event, FrameSample, Output, StateSample};
 
@@ -16,7 +17,9 @@ use crate::downlink::accel_flag::{AccelFlagConfig, AccelFlagError, AccelFlagger,
 use crate::downlink::encoder::{EncodeError, Rs41Encoder, SondeTruth};
 use crate::downlink::gps::Geodetic;
 use crate::downlink::params::{DownlinkParams, ParamsError};
-use crate::flight::{BodyState, Flight, FlightError, FlightParams, Snapshot, StepOutcome};
+use crate::flight::{
+    BodyState, Flight, FlightError, FlightParams, Landing, Snapshot, StepOutcome,
+};
 use crate::msg::{WindField, WindFieldError};
 use crate::physics::gust::{GustError, Gusts};
 use crate::physics::wind::{Wind, WindError, WindTable};
@@ -75,6 +78,12 @@ pub enum TwinError {
     /// The acceleration flag failed.
     #[error("acceleration flag: {0}")]
     AccelFlag(#[from] AccelFlagError),
+    /// The transmission time after landing is negative or not finite.
+    #[error("downlink.after_landing_s = {value}: must be finite and >= 0")]
+    AfterLanding {
+        /// Value.
+        value: f64,
+    },
     /// An output rate is not positive.
     #[error("outputs.{key} = {value}: must be finite and > 0")]
     Rate {
@@ -102,12 +111,13 @@ pub enum WindRejection {
 /// Why the flight stopped.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Ended {
-    /// The balloon burst.
-    Burst {
-        /// Simulation time, s.
+    /// The radio landed and its transmission after landing (`downlink.after_landing_s`) is
+    /// over.
+    Landed {
+        /// Simulation time the flight ended, s.
         t_s: f64,
-        /// Ball altitude above the launch point, m.
-        altitude_m: f64,
+        /// The touchdown.
+        landing: Landing,
     },
 }
 
@@ -124,8 +134,10 @@ pub struct Twin {
     wind_updates: u64,
     ended: Option<Ended>,
     launched: bool,
-    burst_reported: bool,
+    end_reported: bool,
     peak_accel_mps2: f64,
+    /// The flight's peak acceleration magnitude (of the flagged quantity) and when, m/s², s.
+    peak_at: (f64, f64),
 }
 
 impl Twin {
@@ -138,6 +150,10 @@ impl Twin {
             if !(value.is_finite() && value > 0.0) {
                 return Err(TwinError::Rate { key, value });
             }
+        }
+        let after = setup.downlink.after_landing_s;
+        if !(after.is_finite() && after >= 0.0) {
+            return Err(TwinError::AfterLanding { value: after });
         }
         let flight = Flight::new(setup.flight.clone(), setup.seed)?;
         let encoder = Rs41Encoder::new(setup.downlink.clone(), setup.site, setup.seed)?;
@@ -159,8 +175,9 @@ impl Twin {
             wind_updates: 0,
             ended: None,
             launched: false,
-            burst_reported: false,
+            end_reported: false,
             peak_accel_mps2: 0.0,
+            peak_at: (0.0, 0.0),
         })
     }
 
@@ -192,6 +209,11 @@ impl Twin {
     /// The largest acceleration magnitude (of the flagged quantity) sampled so far, m/s².
     pub fn peak_accel_mps2(&self) -> f64 {
         self.peak_accel_mps2
+    }
+
+    /// When [`Twin::peak_accel_mps2`] was sampled, s.
+    pub fn peak_accel_time_s(&self) -> f64 {
+        self.peak_at.1
     }
 
     /// The ground truth now.
@@ -238,7 +260,8 @@ impl Twin {
         self.flight.set_wind(wind, t_s);
     }
 
-    /// Advances until simulation time `t_s` (or burst), appending outputs in time order.
+    /// Advances until simulation time `t_s` (or the end of the flight: landing plus
+    /// `downlink.after_landing_s`), appending outputs in time order.
     pub fn advance_to(&mut self, t_s: f64, out: &mut Vec<Output>) -> Result<(), TwinError> {
         if !self.launched {
             self.launched = true;
@@ -249,25 +272,25 @@ impl Twin {
         }
         loop {
             let now = self.flight.time_s();
-            self.emit_due(now.min(t_s), out)?;
+            if let Some(l) = self.flight.landing() {
+                let end = l.time_s + self.setup.downlink.after_landing_s;
+                if now >= end && self.ended.is_none() {
+                    self.emit_due(end, out)?;
+                    self.ended = Some(Ended::Landed {
+                        t_s: end,
+                        landing: l,
+                    });
+                }
+            }
             if self.ended.is_some() {
-                if !self.burst_reported {
-                    self.burst_reported = true;
+                if !self.end_reported {
+                    self.end_reported = true;
                     self.finish_flags(out);
-                    if let Some(Ended::Burst { t_s, altitude_m }) = self.ended {
-                        let diameter_m = self.flight.snapshot().balloon_diameter_m;
-                        out.push(Output::State(Box::new(self.state_now())));
-                        out.push(Output::Event {
-                            t_s,
-                            event: Event::Burst {
-                                altitude_m,
-                                diameter_m,
-                            },
-                        });
-                    }
+                    out.push(Output::State(Box::new(self.state_now())));
                 }
                 return Ok(());
             }
+            self.emit_due(now.min(t_s), out)?;
             if now >= t_s {
                 return Ok(());
             }
@@ -282,9 +305,30 @@ impl Twin {
                     });
                 }
                 StepOutcome::Burst { time_s, altitude_m } => {
-                    self.ended = Some(Ended::Burst {
+                    self.emit_due(time_s, out)?;
+                    out.push(Output::Event {
                         t_s: time_s,
-                        altitude_m,
+                        event: Event::Burst {
+                            altitude_m,
+                            diameter_m: self.flight.burst_diameter_m().unwrap_or(f64::NAN),
+                        },
+                    });
+                }
+                StepOutcome::ParachuteOpen { time_s, altitude_m } => {
+                    self.emit_due(time_s, out)?;
+                    out.push(Output::Event {
+                        t_s: time_s,
+                        event: Event::ParachuteOpen { altitude_m },
+                    });
+                }
+                StepOutcome::Landed(l) => {
+                    self.emit_due(l.time_s, out)?;
+                    out.push(Output::Event {
+                        t_s: l.time_s,
+                        event: Event::Landed {
+                            position_m: l.position_m,
+                            touchdown_speed_mps: l.touchdown_speed_mps,
+                        },
                     });
                 }
             }
@@ -354,9 +398,11 @@ impl Twin {
         };
         let was = self.flagger.exceeding();
         self.flagger.push(sample)?;
-        self.peak_accel_mps2 = self
-            .peak_accel_mps2
-            .max(sample.magnitude_mps2(self.flagger.config().quantity));
+        let m = sample.magnitude_mps2(self.flagger.config().quantity);
+        if m > self.peak_accel_mps2 {
+            self.peak_at = (m, t);
+        }
+        self.peak_accel_mps2 = self.peak_accel_mps2.max(m);
         if self.flagger.exceeding() && !was {
             out.push(Output::Event {
                 t_s: t,
@@ -394,8 +440,8 @@ impl Twin {
             velocity_enu_mps: radio.body.velocity_mps,
             temperature_k: air.temperature_k,
             pressure_pa: air.pressure_pa,
-            in_flight: t > 0.0,
-            descending: false,
+            in_flight: t > 0.0 && self.flight.landing().is_none_or(|l| t < l.time_s),
+            descending: self.flight.burst_time_s().is_some_and(|b| t >= b),
             // Off by default (standard decoders then see a standard sonde): with
             // `downlink.extended_frames` and `downlink.xdata` the frame's acceleration peak
             // (m/s², 2 decimals) and flag travel in an XDATA block as `ACC<peak>,<0|1>`.

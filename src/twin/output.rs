@@ -84,6 +84,18 @@ pub enum Event {
         /// Balloon diameter at burst, m.
         diameter_m: f64,
     },
+    /// The parachute is fully open.
+    ParachuteOpen {
+        /// Altitude of the top body above the launch point, m.
+        altitude_m: f64,
+    },
+    /// The radio touched the ground.
+    Landed {
+        /// The radio's position (east, north, up from the launch point), m.
+        position_m: [f64; 3],
+        /// Its speed at touchdown, m/s.
+        touchdown_speed_mps: f64,
+    },
     /// A wind field was rejected; the flight goes on with the last good one.
     WindRejected {
         /// Why.

@@ -1,0 +1,406 @@
+//! Issue 9's physics corrections: accelerations from the equations of motion (convergence in
+//! Δt) and the air's acceleration on bodies and string.
+
+use sondetwin::flight::{BallModel, Flight, FlightParams};
+use sondetwin::physics::atmosphere::Atmosphere;
+use sondetwin::physics::drag::DragLaw;
+use sondetwin::physics::gust::{GustWave, Gusts};
+use sondetwin::physics::wind::Wind;
+use sondetwin::solver::SecondOrderSystem;
+
+/// The `flight:` section of a shipped launch config and its seed, through the config layer.
+pub fn shipped(name: &str) -> (FlightParams, u64) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("launch-config")
+        .join(name);
+    let c = sondetwin::config::load(&path, &[])
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .config;
+    (c.flight, c.seed)
+}
+
+/// Peak |specific force| of the radio over [t0, t1], sampled at 200 Hz on the same instants
+/// whatever the step, from a flight that is stepped from `f`'s state on.
+fn peak_specific_force(mut f: Flight, t0: f64, t1: f64) -> (f64, f64) {
+    let rate = 200.0;
+    let mut k = (t0 * rate).ceil() as u64;
+    let mut peak = (0.0f64, 0.0);
+    while f.time_s() < t1 {
+        f.step().unwrap();
+        while (k as f64) / rate <= f.time_s().min(t1) {
+            let t = k as f64 / rate;
+            let sf = f.radio_at(t).specific_force_mps2;
+            let m = (sf[0] * sf[0] + sf[1] * sf[1] + sf[2] * sf[2]).sqrt();
+            if m > peak.0 {
+                peak = (m, t);
+            }
+            k += 1;
+        }
+    }
+    peak
+}
+
+/// Issue 9: the radio's peak specific force over the first 120 s of default.yaml agrees
+/// within 3 % at Δt = 0.1, 0.05 and 0.025 s (it was 27.6, 35.8 and 33.5 m/s² when taken from
+/// the slab polynomials' second derivative).
+#[test]
+fn radio_peak_specific_force_converges_with_the_step_over_the_first_120_s() {
+    let (p, seed) = shipped("default.yaml");
+    let mut peaks = Vec::new();
+    for dt in [0.1, 0.05, 0.025] {
+        let mut q = p.clone();
+        q.solver.dt_s = dt;
+        let f = Flight::new(q, seed).unwrap();
+        let (peak, at) = peak_specific_force(f, 0.0, 120.0);
+        println!("Δt = {dt} s: peak specific force {peak:.3} m/s² at {at:.3} s");
+        peaks.push(peak);
+    }
+    let (lo, hi) = peaks
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    println!("spread {:.2} %", (hi / lo - 1.0) * 100.0);
+    assert!(hi / lo - 1.0 < 0.03, "{peaks:?}");
+}
+
+/// Issue 9: the radio's peak specific force over burst ± 30 s agrees within 3 % at Δt = 0.1,
+/// 0.05 and 0.025 s. The default train in calm air (no fluctuation models: their forcing is
+/// not the question here), with a 1.7 m burst diameter so that it bursts at about 4 km, ten
+/// minutes after launch, instead of 33 km: the burst, the falling radio's snatch on the
+/// string and the parachute's opening are the same events.
+#[test]
+fn radio_peak_specific_force_converges_with_the_step_over_burst_plus_minus_30_s() {
+    let mut p = FlightParams::default();
+    if let BallModel::Gas(b) = &mut p.balloon.model {
+        b.burst_diameter_m = Some(1.7);
+    }
+    let mut peaks = Vec::new();
+    for dt in [0.1, 0.05, 0.025] {
+        let mut q = p.clone();
+        q.solver.dt_s = dt;
+        let mut f = Flight::new(q, 1).unwrap();
+        let rate = 200.0;
+        let mut k = 0u64;
+        let mut samples = Vec::new();
+        let mut burst = None;
+        while burst.is_none_or(|b| f.time_s() < b + 30.0) {
+            if let sondetwin::flight::StepOutcome::Burst { time_s, .. } = f.step().unwrap() {
+                burst = Some(time_s);
+            }
+            assert!(f.time_s() < 3600.0, "no burst");
+            while (k as f64) / rate <= f.time_s() {
+                let t = k as f64 / rate;
+                if t > 200.0 {
+                    let sf = f.radio_at(t).specific_force_mps2;
+                    samples.push((t, (sf[0] * sf[0] + sf[1] * sf[1] + sf[2] * sf[2]).sqrt()));
+                }
+                k += 1;
+            }
+        }
+        let b = burst.unwrap();
+        let (peak, at) = samples
+            .iter()
+            .filter(|(t, _)| (t - b).abs() <= 30.0)
+            .fold((0.0f64, 0.0), |m, &(t, a)| if a > m.0 { (a, t) } else { m });
+        println!(
+            "Δt = {dt} s: burst at {b:.2} s, peak specific force {peak:.3} m/s² at {at:.3} s"
+        );
+        peaks.push(peak);
+    }
+    let (lo, hi) = peaks
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    println!("spread {:.2} %", (hi / lo - 1.0) * 100.0);
+    assert!(hi / lo - 1.0 < 0.03, "{peaks:?}");
+}
+
+/// A train of parts each with the same ratio r of air inertia to own inertia, in still air
+/// but for a uniform horizontal wind U·sin(Ωt) and no weight: every part's velocity follows
+/// r·U·sin(Ωt) from rest (no relative velocity, so no drag), r = 1 when neutrally buoyant.
+fn oscillating_wind_train(mass_over_displaced: f64) -> (FlightParams, f64) {
+    let rho = 1.225;
+    let c = 0.5; // the ball's added-mass coefficient
+    let ratio = (1.0 + c) / (mass_over_displaced + c);
+    let mut p = FlightParams::validation_case_b();
+    p.atmosphere = Atmosphere::Constant {
+        temperature_k: 288.15,
+        pressure_pa: 101_325.0,
+        density_kgpm3: rho,
+        viscosity_pas: 1.789e-5,
+        gravity_mps2: 1e-9,
+    };
+    let d: f64 = 1.25;
+    let v = std::f64::consts::PI / 6.0 * d.powi(3);
+    p.balloon.model = BallModel::Fixed {
+        diameter_m: d,
+        mass_kg: mass_over_displaced * rho * v,
+    };
+    p.balloon.added_mass_coefficient = c;
+    let heavy = mass_over_displaced != 1.0;
+    if heavy {
+        // Drag would pull the heavy parts towards the air; the closed form is drag-free.
+        p.balloon.drag = DragLaw::Constant { cd: 0.0 };
+        p.radio.drag_area_m2 = 0.0;
+        p.string.normal_cd = Some(0.0);
+    }
+    p.string.full_length_m = 10.0;
+    p.string.initial_length_m = 10.0;
+    p.string.elements = 4;
+    p.string.skin_friction_k = 0.0;
+    // Per length: displaced air and added mass ρπD²/4 each, so r = 2ρA/(m' + ρA).
+    let a = rho * std::f64::consts::PI * p.string.diameter_m.powi(2) / 4.0;
+    p.string.mass_per_length_kgpm = a * (2.0 / ratio - 1.0);
+    // The radio: volume V_r, added mass c·ρ·V_r, mass so that it has the same ratio.
+    let vr = 1e-3;
+    p.radio.volume_m3 = vr;
+    p.radio.added_mass_kg = c * rho * vr;
+    p.radio.mass_kg = mass_over_displaced * rho * vr;
+    p.initial.radio_offset_m = [0.0, 0.0];
+    (p, ratio)
+}
+
+/// Least-squares amplitude and phase of `a·sin(Ωt) + b·cos(Ωt)` through the samples.
+fn amplitude_phase(samples: &[(f64, f64)], omega: f64) -> (f64, f64) {
+    let (mut ss, mut sc, mut cc, mut ys, mut yc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(t, y) in samples {
+        let (s, c) = (omega * t).sin_cos();
+        ss += s * s;
+        sc += s * c;
+        cc += c * c;
+        ys += y * s;
+        yc += y * c;
+    }
+    let det = ss * cc - sc * sc;
+    let a = (ys * cc - yc * sc) / det;
+    let b = (yc * ss - ys * sc) / det;
+    (a.hypot(b), b.atan2(a))
+}
+
+/// Issue 9: with the air's acceleration in the inertial forces, (ρV + Δm)·Du/Dt − Δm·ẍ, a
+/// neutrally buoyant sphere with added mass in a uniform wind oscillating in time moves with
+/// the air (amplitude ratio 1, phase 0), and a heavier one at the closed-form ratio
+/// (ρV + Δm)/(m + Δm), in phase; both within 1 %. Without the Du/Dt part the drag-free heavy
+/// sphere would not move at all, and the neutral one would lag behind the wind by its drag.
+#[test]
+fn sphere_with_added_mass_follows_a_uniform_oscillating_wind_in_closed_form() {
+    let (u, omega) = (2.0, 2.0 * std::f64::consts::PI / 20.0);
+    let wind = Wind::calm().with_gusts(Gusts::from_waves(&[GustWave {
+        wave_vector_radpm: [0.0; 3],
+        angular_frequency_radps: omega,
+        phase_rad: std::f64::consts::FRAC_PI_2, // cos(π/2 − Ωt) = sin(Ωt): calm at t = 0
+        amplitude_mps: [u, 0.0, 0.0],
+    }]));
+    for mass_over_displaced in [1.0, 3.0] {
+        let (p, ratio) = oscillating_wind_train(mass_over_displaced);
+        let mut f = Flight::new(p, 1).unwrap();
+        f.set_wind(wind.clone(), 0.0);
+        let (mut ball, mut radio) = (Vec::new(), Vec::new());
+        while f.time_s() < 60.0 {
+            f.step().unwrap();
+            let s = f.snapshot();
+            ball.push((s.time_s, s.ball.velocity_mps[0]));
+            radio.push((s.time_s, s.radio.velocity_mps[0]));
+        }
+        for (name, samples) in [("ball", &ball), ("radio", &radio)] {
+            let (amp, phase) = amplitude_phase(samples, omega);
+            println!(
+                "m/(ρV) = {mass_over_displaced}: {name} amplitude {:.5} (closed form {ratio:.5}), \
+                 phase {phase:+.5} rad",
+                amp / u
+            );
+            assert!((amp / u / ratio - 1.0).abs() < 0.01, "{name}: {amp}");
+            assert!(phase.abs() < 0.01, "{name}: phase {phase}");
+        }
+    }
+}
+
+/// A shipped train as it is built (radio, string, top body with unwinder and parachute), in
+/// vacuum without gravity, the balloon replaced by a sphere of the filled balloon's mass (a
+/// gas balloon needs air), set moving by its unwinder: the ball leaves at the payout speed
+/// and the string snaps taut when it is fully out.
+fn train_in_vacuum(name: &str) -> (FlightParams, f64) {
+    use sondetwin::physics::balloon::Balloon;
+    let (mut p, _) = shipped(name);
+    let string_mass = p.string.mass_per_length_kgpm * p.string.full_length_m;
+    let chute = p.parachute.map_or(0.0, |c| c.mass_kg);
+    let ball_mass = match p.balloon.model {
+        BallModel::Gas(bp) => {
+            let payload = p.radio.mass_kg + string_mass + p.balloon.unwinder_mass_kg + chute;
+            Balloon::fill(&bp, payload, &p.atmosphere.air(0.0))
+                .unwrap()
+                .total_mass_kg()
+        }
+        BallModel::Fixed { mass_kg, .. } => mass_kg,
+    };
+    p.balloon.model = BallModel::Fixed {
+        diameter_m: 1.4,
+        mass_kg: ball_mass,
+    };
+    p.atmosphere = Atmosphere::Constant {
+        temperature_k: 288.15,
+        pressure_pa: 0.0,
+        density_kgpm3: 0.0,
+        viscosity_pas: 0.0,
+        gravity_mps2: 0.0,
+    };
+    p.aerodynamics = false;
+    p.wind.gusts.enabled = false;
+    p.initial.radio_offset_m = [1.0, 0.5];
+    if p.string.initial_length_m >= p.string.full_length_m || p.string.payout_speed_mps == 0.0 {
+        p.string.initial_length_m = 0.5 * p.string.full_length_m;
+        p.string.payout_speed_mps = 1.0;
+    }
+    let total = p.radio.mass_kg + ball_mass + p.balloon.unwinder_mass_kg + chute + string_mass;
+    (p, total)
+}
+
+/// Strain energy of one element of the C¹ tension-only law, J.
+fn element_energy(strain: f64, rest_m: f64, ea: f64) -> f64 {
+    let d = sondetwin::flight::model::STRING_STRAIN_SMOOTHING;
+    if strain <= 0.0 {
+        0.0
+    } else if strain < d {
+        ea * rest_m * strain.powi(3) / (6.0 * d)
+    } else {
+        ea * rest_m * (d * d / 6.0 + (strain * strain - d * d) / 2.0 - d / 2.0 * (strain - d))
+    }
+}
+
+/// Issue 9: every shipped train, set moving in vacuum without gravity, keeps its total linear
+/// momentum to round-off (the Newton tolerance) and never gains energy (kinetic, rotational
+/// and the string's strain energy): the scheme may only dissipate.
+#[test]
+fn every_shipped_train_in_vacuum_keeps_its_momentum_and_never_gains_energy() {
+    for name in [
+        "default.yaml",
+        "no-parachute.yaml",
+        "paper-takeoff.yaml",
+        "validation/case-b.yaml",
+    ] {
+        let (p, total_mass) = train_in_vacuum(name);
+        let mut f = Flight::new(p.clone(), 1).unwrap();
+        let n = p.string.elements;
+        let rho = p.string.mass_per_length_kgpm;
+        let state = |f: &Flight| {
+            let s = f.snapshot();
+            let a = s.string_length_m;
+            let m_r = p.radio.mass_kg + rho * a / (2.0 * n as f64);
+            let m_node = rho * a / n as f64;
+            let m_b = total_mass - m_r - m_node * (n - 1) as f64;
+            let v = f.solver().velocities();
+            let dim = f.system().dim();
+            let (mut mom, mut energy) = ([0.0; 3], 0.0);
+            let mut add = |m: f64, i: usize| {
+                for c in 0..3 {
+                    mom[c] += m * v[i + c];
+                    energy += 0.5 * m * v[i + c] * v[i + c];
+                }
+            };
+            add(m_r, 0);
+            for k in 0..n - 1 {
+                add(m_node, 7 + 3 * k);
+            }
+            add(m_b, dim - 7);
+            for (b, inertia) in [
+                (&s.radio, p.radio.inertia_kgm2),
+                (&s.ball, p.balloon.inertia_kgm2),
+            ] {
+                let w = b.angular_velocity_radps;
+                energy += 0.5 * inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+            }
+            let l0 = a / n as f64;
+            for w in s.string_nodes_m.windows(2) {
+                let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
+                let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                energy += element_energy(l / l0 - 1.0, l0, p.string.axial_stiffness_n);
+            }
+            (mom, energy)
+        };
+        let (p0, e0) = state(&f);
+        let (mut max_dp, mut max_gain, mut e_prev, mut e_end) = (0.0f64, 0.0f64, e0, e0);
+        // Through the snap when the unwinder stops and 2 s beyond: after that, with nothing to
+        // keep it straight in vacuum, the string folds up until elements have no length.
+        let t_end = (p.string.full_length_m - p.string.initial_length_m)
+            / p.string.payout_speed_mps
+            + 2.0;
+        while f.time_s() < t_end {
+            f.step().unwrap();
+            let (mom, e) = state(&f);
+            max_dp = (0..3).fold(max_dp, |m, c| m.max((mom[c] - p0[c]).abs()));
+            max_gain = max_gain.max(e - e_prev);
+            e_prev = e;
+            e_end = e;
+        }
+        let scale = p0.iter().map(|x| x.abs()).fold(1e-3, f64::max);
+        println!(
+            "{name}: momentum {p0:.4?} kg·m/s, max change {max_dp:.2e}; energy {e0:.4e} → \
+             {e_end:.4e} J, largest gain in a step {max_gain:.2e} J"
+        );
+        assert!(max_dp < 1e-7 * scale.max(1.0), "{name}: momentum moved by {max_dp}");
+        assert!(max_gain <= 1e-9 * e0.max(1e-6), "{name}: energy grew by {max_gain} J");
+        assert!(e_end <= e0 * (1.0 + 1e-9), "{name}: {e0} -> {e_end}");
+    }
+}
+
+/// Issue 9: `sondetwin simulate launch-config/default.yaml --json` reports the whole flight:
+/// launch → burst (28–35 km) → parachute open → landing, the peak fall speed after burst
+/// (30–80 m/s), the sea-level-scaled descent rate per 5 km band (5–14 m/s), the touchdown
+/// speed and the flight's peak acceleration and when. Run twice, the two summaries are
+/// identical bit for bit (the wall-time fields aside). Δt = 0.2 s keeps the two whole flights
+/// cheap; the milestones do not depend on it.
+#[test]
+fn simulate_default_json_reports_the_whole_flight_deterministically() {
+    let cfg = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");
+    let run = || {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+            .args([
+                "simulate",
+                cfg.to_str().unwrap(),
+                "--json",
+                "--set",
+                "flight.solver.dt_s=0.2",
+                "--set",
+                "launch.time=2026-06-01T11:30:00Z",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        for k in ["wall_time_s", "real_time_factor"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let h = s.spawn(run);
+        (run(), h.join().unwrap())
+    });
+    println!("{}", serde_json::to_string_pretty(&a).unwrap());
+    assert_eq!(a, b, "two runs differ");
+    assert_eq!(a["outcome"], "landed");
+    let f = &a["flight"];
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let burst = num(&f["burst"]["altitude_m"]);
+    assert!((28_000.0..=35_000.0).contains(&burst), "burst at {burst} m");
+    let (tb, tp, tl) = (
+        num(&f["burst"]["t_s"]),
+        num(&f["parachute_open"]["t_s"]),
+        num(&f["landing"]["t_s"]),
+    );
+    assert!(tb < tp && tp < tl, "burst {tb}, parachute {tp}, landing {tl}");
+    let fall = num(&f["peak_fall_speed_mps"]);
+    assert!((30.0..=80.0).contains(&fall), "peak fall speed {fall}");
+    let bands = f["descent_bands"].as_array().unwrap();
+    assert!(bands.len() >= 6, "{bands:?}");
+    for band in bands {
+        let r = num(&band["sea_level_rate_mps"]);
+        assert!((5.0..=14.0).contains(&r), "{band}");
+    }
+    let touchdown = num(&f["landing"]["touchdown_speed_mps"]);
+    assert!(touchdown > 3.0 && touchdown < 15.0, "touchdown {touchdown}");
+    assert!(num(&a["peak_radio_accel_mps2"]) > 9.0);
+    assert!(num(&a["peak_radio_accel_time_s"]) > 0.0);
+}

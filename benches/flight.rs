@@ -1,8 +1,9 @@
-//! Wall time and real-time factor of the default flight to burst and of 120 s of case B
-//! (`cargo bench --bench flight`), with the solver's work counters; the default flight also
-//! at longer nominal slabs, with the statistics that show what the step length changes, and
-//! `launch-config/default.yaml` itself, whose gust field (64 waves at every string point)
-//! is what a gusty flight pays for.
+//! Wall time and real-time factor of the whole default flight (launch, burst, descent,
+//! landing) and of 120 s of case B (`cargo bench --bench flight`), with the solver's work
+//! counters; the default flight also at longer nominal slabs, with the statistics that show
+//! what the step length changes, and `launch-config/default.yaml` itself, whose gust field
+//! (64 waves at every string point) is what a gusty flight pays for. The flight core alone:
+//! no outputs are sampled (a twin adds the equations-of-motion accelerations of its samples).
 
 use sondetwin::flight::{Flight, FlightParams, StepOutcome};
 use std::time::Instant;
@@ -23,27 +24,23 @@ fn run(name: &str, params: FlightParams, seed: u64, until_s: Option<f64>) {
     let cpu0 = cpu_time_s();
     let mut f = Flight::new(params, seed).expect("flight");
     let mut outcome = String::from("time limit");
-    // Radio acceleration magnitude at the slab ends, after the string has paid out.
-    let mut peak_accel: f64 = 0.0;
-    let deployed_s = {
-        let s = &f.system().params().string;
-        if s.payout_speed_mps > 0.0 {
-            (s.full_length_m - s.initial_length_m) / s.payout_speed_mps
-        } else {
-            0.0
-        }
-    };
     let mut ascent = String::new();
+    let mut burst_stats = None;
     loop {
         let out = f.step().expect("step");
-        if f.time_s() > deployed_s + 10.0 {
-            let a = f.snapshot().radio.acceleration_mps2;
-            peak_accel = peak_accel.max((a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt());
-        }
         match out {
             StepOutcome::Burst { time_s, altitude_m } => {
                 outcome = format!("burst at {altitude_m:.1} m, t = {time_s:.1} s");
                 ascent = format!(", mean ascent {:.4} m/s", altitude_m / time_s);
+                burst_stats = Some((start.elapsed().as_secs_f64(), f.stats().steps));
+            }
+            StepOutcome::Landed(l) => {
+                let (w, steps) = burst_stats.unwrap_or_default();
+                outcome = format!(
+                    "{outcome}; landed at t = {:.1} s, touchdown {:.2} m/s (ascent {w:.3} s wall, \
+                     {steps} steps)",
+                    l.time_s, l.touchdown_speed_mps
+                );
                 break;
             }
             _ if until_s.is_some_and(|t| f.time_s() >= t) => break,
@@ -57,7 +54,7 @@ fn run(name: &str, params: FlightParams, seed: u64, until_s: Option<f64>) {
     };
     let st = f.stats();
     println!(
-        "{name}: sim {:.1} s, wall {wall:.3} s{cpu}, real-time factor {:.0}, {outcome}; steps {}, Newton {}, Jacobians {}, rejected {}{ascent}, peak radio |a| after payout {peak_accel:.3} m/s²",
+        "{name}: sim {:.1} s, wall {wall:.3} s{cpu}, real-time factor {:.0}, {outcome}; steps {}, Newton {}, Jacobians {}, rejected {}{ascent}",
         f.time_s(),
         f.time_s() / wall,
         st.steps,
@@ -74,16 +71,21 @@ fn main() {
         1,
         Some(120.0),
     );
-    run("default flight to burst", FlightParams::default(), 1, None);
+    run(
+        "whole default flight (no fluctuation models)",
+        FlightParams::default(),
+        1,
+        None,
+    );
     for dt in [0.5, 1.0] {
         let mut p = FlightParams::default();
         p.solver.dt_s = dt;
-        run(&format!("default flight to burst, dt {dt} s"), p, 1, None);
+        run(&format!("whole default flight, dt {dt} s"), p, 1, None);
     }
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");
     let yaml = sondetwin::config::load(&path, &[]).expect("launch-config/default.yaml");
     run(
-        "launch-config/default.yaml (gusts) to burst",
+        "launch-config/default.yaml (gusts), whole flight",
         yaml.config.flight,
         yaml.config.seed,
         None,

@@ -339,7 +339,7 @@ pub fn simulate(
     let launch_ns = twin.setup().launch_utc_ns;
     let (mut frames, mut exceeded_s) = (0u64, 0.0);
     let started = Instant::now();
-    let mut collector = SummaryCollector::new(loaded.config.flight.atmosphere.clone());
+    let mut collector = SummaryCollector::new(loaded.config.flight.atmosphere);
     let outcome = fly(&mut twin, duration_s, progress, &mut winds, |o| {
         collector.push(o);
         match o {
@@ -401,7 +401,11 @@ pub fn simulate(
         newton_iterations: stats.newton_iterations,
         jacobian_evaluations: stats.jacobian_evaluations,
         rejected_slabs: stats.rejected_slabs,
-        mean_ascent_rate_mps: if climb_s > 0.0 { climb_m / climb_s } else { 0.0 },
+        mean_ascent_rate_mps: if climb_s > 0.0 {
+            climb_m / climb_s
+        } else {
+            0.0
+        },
         burst_time_s,
         burst_altitude_m,
         peak_radio_accel_mps2: twin.peak_accel_mps2(),

@@ -188,8 +188,9 @@ pub struct Snapshot {
 
 /// Corrections of the reported accelerations with the slab-end mass matrix: each divides the
 /// error by about 200 inside a slab (test `sampled_accelerations_solve_the_equations_of_motion`:
-/// from 0.85 relative for the polynomial's q̈ to 2e-5 after two, below 1e-8 after four).
-pub const ACCELERATION_SWEEPS: usize = 4;
+/// from 0.85 relative for the polynomial's q̈ to 2e-5 after two), far below what the outputs
+/// carry; each costs one residual, and a twin samples six times per slab.
+pub const ACCELERATION_SWEEPS: usize = 2;
 
 /// The factored mass matrix for the accelerations of one slab, keyed by the slab's end time;
 /// filled on first use so that a flight nobody samples does not pay for it.
@@ -323,8 +324,7 @@ impl Flight {
                 if dp.burst_scatter {
                     // Drawn after the gusts, so switching the scatter leaves them alone.
                     let u: f64 = rng.random();
-                    b.burst_diameter_m =
-                        descent::scattered_burst_diameter_m(b.burst_diameter_m, u);
+                    b.burst_diameter_m = descent::scattered_burst_diameter_m(b.burst_diameter_m, u);
                 }
                 (Some(b), b.total_mass_kg() + top_extra)
             }
@@ -581,8 +581,7 @@ impl Flight {
                 let chute = p.parachute.map_or(0.0, |c| c.mass_kg);
                 let string_mass = p.string.mass_per_length_kgpm * p.string.full_length_m;
                 // The gas leaves with the ball's velocity: the train keeps its velocity.
-                self.sys.ball_mass0 =
-                    remnant + p.balloon.unwinder_mass_kg + chute + string_mass;
+                self.sys.ball_mass0 = remnant + p.balloon.unwinder_mass_kg + chute + string_mass;
                 self.sys.descent = Some(Descent {
                     burst_time_s: now,
                     burst_diameter_m: d,
@@ -700,7 +699,11 @@ impl Flight {
         let mut a = guess.to_vec();
         let mut r = vec![0.0; a.len()];
         for _ in 0..ACCELERATION_SWEEPS {
-            if self.sys.residual(t, Kinematics { q, v, a: &a }, &mut r).is_err() {
+            if self
+                .sys
+                .residual(t, Kinematics { q, v, a: &a }, &mut r)
+                .is_err()
+            {
                 return guess.to_vec();
             }
             lu.solve(&mut r);
@@ -893,7 +896,16 @@ mod tests {
         let mut lin = Linearization::zeros(n, w);
         let mut r = vec![0.0; n];
         f.sys
-            .linearize(t, Kinematics { q: &q, v: &v, a: &a }, &mut r, &mut lin)
+            .linearize(
+                t,
+                Kinematics {
+                    q: &q,
+                    v: &v,
+                    a: &a,
+                },
+                &mut r,
+                &mut lin,
+            )
             .unwrap();
         let mut lu = BandLu::new(n, w);
         lu.factor(&lin.m).unwrap();
@@ -905,7 +917,10 @@ mod tests {
             moved = moved.max((a[i] - exact).abs() / (1.0 + exact.abs()));
         }
         println!("polynomial q̈ off by {moved:.2e}, reported off by {worst:.2e} (relative)");
-        assert!(moved > 1e-6, "the polynomial's q̈ already solved the equations");
-        assert!(worst < 1e-8, "{worst:e}");
+        assert!(
+            moved > 1e-6,
+            "the polynomial's q̈ already solved the equations"
+        );
+        assert!(worst < 1e-4, "{worst:e}");
     }
 }

@@ -32,7 +32,7 @@ pub struct BallParams {
     /// Balloon model (default: a 600 g hydrogen balloon with the Mooney–Rivlin latex film,
     /// the launch crews' fill of the anchors' table, nozzle lift 1.12 kg for a 0.25 kg
     /// payload, nominal burst diameter 6.02 m; the ascent it flies is printed by test
-    /// `default_flight_ascends_at_4_to_7_mps_bursts_at_25_to_35_km_and_stays_normalised`).
+    /// `default_flight_ascends_at_4_to_9_mps_bursts_at_25_to_35_km_and_stays_normalised`).
     #[serde(with = "serde_yaml_ng::with::singleton_map")]
     pub model: BallModel,
     /// Drag law (default: `balloon`, the empirical law).
@@ -292,8 +292,10 @@ impl FlightParams {
     /// The train the take-off scenarios were validated with: balloon–line–radio, no
     /// parachute, 0.65 kg nozzle lift (slower than the crews' fill, as the paper's flight).
     fn before_issue_9() -> Self {
-        let mut p = Self::default();
-        p.parachute = None;
+        let mut p = Self {
+            parachute: None,
+            ..Self::default()
+        };
         if let BallModel::Gas(b) = &mut p.balloon.model {
             b.fill = crate::physics::balloon::Fill::NozzleLiftKg(0.65);
         }

@@ -239,7 +239,10 @@ mod tests {
         }
         // Why the smooth sphere is not offered for a balloon: its drag crisis.
         let f = |re: f64| DragLaw::Sphere.cd(re) * re * re;
-        assert!(f(3.5e5) < f(2.5e5), "the sphere's crisis no longer lowers the force");
+        assert!(
+            f(3.5e5) < f(2.5e5),
+            "the sphere's crisis no longer lowers the force"
+        );
     }
 
     #[test]

@@ -408,7 +408,12 @@ pub struct FieldJet {
 
 /// `value + J·(position − x)` on the scalar: exact first derivatives by the chain rule from a
 /// plain value and its gradient.
-fn chained<T: Scalar>(value: [f64; 3], grad: [[f64; 3]; 3], position: [T; 3], x: [f64; 3]) -> [T; 3] {
+fn chained<T: Scalar>(
+    value: [f64; 3],
+    grad: [[f64; 3]; 3],
+    position: [T; 3],
+    x: [f64; 3],
+) -> [T; 3] {
     if TypeId::of::<T>() == TypeId::of::<f64>() {
         return value.map(T::from);
     }
@@ -429,11 +434,11 @@ impl Wind {
             None => FieldJet::default(),
         };
         let m = self.mean_velocity(Dual2_64::from_re(x[2]).derivative());
-        for i in 0..3 {
-            j.velocity[i] += m[i].re;
-            j.gradient[i][2] += m[i].v1;
+        for (i, mi) in m.iter().enumerate() {
+            j.velocity[i] += mi.re;
+            j.gradient[i][2] += mi.v1;
             if second_order {
-                j.hessian[i][2][2] += m[i].v2;
+                j.hessian[i][2][2] += mi.v2;
             }
         }
         j
@@ -630,7 +635,11 @@ mod tests {
                     b[k] -= h;
                     conv += (v(a, t)[i] - v(b, t)[i]) / (2.0 * h) * uk;
                 }
-                assert!((local[i] - dt).abs() < 1e-6, "local {i}: {} vs {dt}", local[i]);
+                assert!(
+                    (local[i] - dt).abs() < 1e-6,
+                    "local {i}: {} vs {dt}",
+                    local[i]
+                );
                 let want = dt + conv;
                 assert!(
                     (material[i] - want).abs() < 1e-5 * (1.0 + want.abs()),
@@ -641,7 +650,10 @@ mod tests {
             let xd: [DualSVec64<3>; 3] =
                 std::array::from_fn(|k| DualSVec64::<3>::from_re(x[k]).derivative(k));
             for (f, name) in [
-                (&Wind::local_acceleration::<DualSVec64<3>> as &dyn Fn(_, _, _) -> _, "local"),
+                (
+                    &Wind::local_acceleration::<DualSVec64<3>> as &dyn Fn(_, _, _) -> _,
+                    "local",
+                ),
                 (&Wind::material_acceleration::<DualSVec64<3>>, "material"),
             ] {
                 let d: [DualSVec64<3>; 3] = f(&w, xd, t);

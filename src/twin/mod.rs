@@ -17,9 +17,7 @@ use crate::downlink::accel_flag::{AccelFlagConfig, AccelFlagError, AccelFlagger,
 use crate::downlink::encoder::{EncodeError, Rs41Encoder, SondeTruth};
 use crate::downlink::gps::Geodetic;
 use crate::downlink::params::{DownlinkParams, ParamsError};
-use crate::flight::{
-    BodyState, Flight, FlightError, FlightParams, Landing, Snapshot, StepOutcome,
-};
+use crate::flight::{BodyState, Flight, FlightError, FlightParams, Landing, Snapshot, StepOutcome};
 use crate::msg::{WindField, WindFieldError};
 use crate::physics::gust::{GustError, Gusts};
 use crate::physics::wind::{Wind, WindError, WindTable};

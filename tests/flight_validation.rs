@@ -663,14 +663,21 @@ fn gusty_launch_exceeds_2_g_in_some_intervals_and_not_in_others() {
     assert!(above >= 1, "never above 2 g");
     assert!(above < peaks.len(), "always above 2 g");
     // Above 2 g is the snap when the unwinder stops (47 s: a 1 m/s velocity step through the
-    // elastic 50 m string), in calm air too; after it the gusts alone keep the radio between 1
-    // and 2 g but clearly off the calm 1 g.
+    // elastic 50 m string), in calm air too; after it the gusts keep the radio clearly off the
+    // calm 1 g, above 2 g in some windows and below it in others. (Before issue 9 the gusts
+    // alone stayed below 2 g after the snap; with the air's acceleration in the inertial
+    // forces, (ρV + Δm)·Du/Dt, the balloon, whose added mass exceeds its own, answers the
+    // gusts fully and the radio reaches 3.7 g.)
     let calm = peak_specific_force_g(&FlightParams::default(), 7, 120.0, window);
     println!("calm default launch (g): {calm:.2?}");
     let after = |p: &[f64]| p[2..].iter().cloned().fold(0.0f64, f64::max);
     assert!(calm[1] > 2.0, "the unwinder's snap disappeared: {calm:?}");
     assert!(after(&calm) < 1.05, "{calm:?}");
-    assert!(after(&peaks) > 1.1 && after(&peaks) < 2.0, "{peaks:?}");
+    assert!(after(&peaks) > 1.1, "{peaks:?}");
+    assert!(
+        peaks[2..].iter().any(|&a| a < 2.0) && peaks[2..].iter().any(|&a| a > 2.0),
+        "{peaks:?}"
+    );
 }
 
 /// The `flight:` block of a launch config, exactly as the config layer hands it over.

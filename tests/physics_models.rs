@@ -90,12 +90,14 @@ fn drag_laws_at_reference_reynolds_numbers() {
     // Stokes regime: 24/Re dominates.
     let cd = DragLaw::Sphere.cd(0.01_f64);
     assert!((cd / 2400.0 - 1.0).abs() < 0.01, "sphere at Re 0.01: {cd}");
-    // Balloon law: plateaus, and the midpoint of the linear fall.
+    // Balloon law (issue 9): plateaus, and the geometric midpoint of the smooth fall between
+    // Re 1.74e5 and 6.96e5, where C_D is the geometric mean of the levels.
     assert_eq!(DragLaw::Balloon.cd(1e5), 0.425);
-    assert_eq!(DragLaw::Balloon.cd(3.3e5), 0.425);
-    assert!((DragLaw::Balloon.cd(3.48e5_f64) - 0.325).abs() < 1e-12);
-    assert_eq!(DragLaw::Balloon.cd(3.66e5), 0.225);
-    assert_eq!(DragLaw::Balloon.cd(5e5), 0.225);
+    assert_eq!(DragLaw::Balloon.cd(1.7e5), 0.425);
+    let mid = DragLaw::Balloon.cd(3.48e5_f64);
+    assert!((mid - (0.425f64 * 0.225).sqrt()).abs() < 1e-12, "{mid}");
+    assert_eq!(DragLaw::Balloon.cd(7e5), 0.225);
+    assert_eq!(DragLaw::Balloon.cd(1e6), 0.225);
     assert_eq!(DragLaw::Constant { cd: 0.27 }.cd(123.0), 0.27);
     assert_printed("cylinder 300", cylinder_normal_cd(300.0), 1.22, 0.01);
     assert!(cylinder_normal_cd(0.0_f64).is_finite());

@@ -6,7 +6,8 @@
 //! - [`drag`]: drag coefficients by Reynolds number (sphere, empirical balloon law, constant,
 //!   cylinder in cross-flow for the string).
 //! - [`wind`]: the mean wind ([`wind::Wind`]): calm, the paper's polynomial (15), a default
-//!   whole-flight profile, a table profile; optional gusts.
+//!   whole-flight profile, a table profile; optional gusts; the air's own acceleration
+//!   (∂u/∂t and Du/Dt = ∂u/∂t + (∇u)·u) for the inertial forces of the air.
 //! - [`gust`]: the paper's random gust component, amplitudes shaped by a Dryden spectrum.
 //! - [`balloon`]: gas fill, expansion by the ideal gas law against the air and the latex film's
 //!   Mooney–Rivlin superpressure, burst.

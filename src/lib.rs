@@ -11,11 +11,13 @@
 //! - [`output`]: UDP senders of decoder JSON and PAYLOAD_SUMMARY for ground stations.
 //! - [`msg`]: pure ROS 2 message mirrors of `msg/`, CDR, REP-2016 type hashes, MCAP schemas.
 //! - [`transport`]: DDS (ros2-client) and Zenoh (rmw_zenoh format) behind one publishing trait.
+//! - [`fidelity`]: real flights' telemetry logs, band statistics, the twin held against them.
 //! - [`config`]: launch configs (ROS 2 parameter-file YAML) → validated configuration.
 
 pub mod cli;
 pub mod config;
 pub mod downlink;
+pub mod fidelity;
 pub mod flight;
 pub mod msg;
 pub mod node;

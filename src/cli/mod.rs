@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+pub mod compare;
 pub mod decode;
 pub mod frames;
 pub mod inspect;
@@ -46,6 +47,8 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// Summarise a recording: duration, launch time, topics, burst, peak acceleration.
     Inspect(inspect::InspectArgs),
+    /// Hold real flights' telemetry logs against the twin's decoded frames, per altitude band.
+    Compare(compare::CompareArgs),
     /// Republish a recording on DDS, Zenoh and the UDP feeds at its original timing.
     Replay(replay::ReplayArgs),
 }
@@ -92,5 +95,6 @@ pub fn run_cli(cli: Cli, ros: crate::transport::RosArgs) -> anyhow::Result<ExitC
         Command::Frames(args) => frames::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Replay(args) => replay::run(args, ros),
+        Command::Compare(args) => compare::run(args),
     }
 }

@@ -80,6 +80,9 @@ pub enum FlightError {
     /// The gusts cannot be built.
     #[error("gusts: {0}")]
     Gust(#[from] GustError),
+    /// The balloon's wake cannot be built.
+    #[error(transparent)]
+    Wake(#[from] crate::physics::wake::WakeError),
     /// The time stepping failed.
     #[error("solver: {0}")]
     Solver(#[from] SolverError),
@@ -238,9 +241,27 @@ impl Flight {
                 (None, mass_kg + params.balloon.unwinder_mass_kg)
             }
         };
+        // Drawn after the wind, so enabling the wake leaves the wind of a seed as it was.
+        let wake = if params.balloon.wake.enabled {
+            let diameter = |z: f64| match &balloon {
+                Some(b) => b.diameter_m(&params.atmosphere.air(z)),
+                None => match params.balloon.model {
+                    BallModel::Fixed { diameter_m, .. } => diameter_m,
+                    BallModel::Gas(_) => 1.0,
+                },
+            };
+            Some(crate::physics::wake::Wake::sample(
+                &params.balloon.wake,
+                diameter,
+                &mut rng,
+            )?)
+        } else {
+            None
+        };
         let r = &params.radio;
         let b = &params.balloon;
         let sys = FlightSystem {
+            wake,
             radio: Body {
                 mass_kg: r.mass_kg,
                 inertia: r.inertia_kgm2,

@@ -268,6 +268,8 @@ pub struct FlightSystem {
     pub(crate) ball_mass0: f64,
     pub(crate) n_el: usize,
     pub(crate) tau_s: f64,
+    /// The balloon's wake force, if on (a function of the ball's state: exact Jacobian).
+    pub(crate) wake: Option<crate::physics::wake::Wake>,
 }
 
 pub(crate) const RADIO: usize = 0;
@@ -715,7 +717,16 @@ impl FlightSystem {
             zero
         };
         let added = air.density_kgpm3 * vol * self.params.balloon.added_mass_coefficient;
-        self.body_rows(t, k, &self.ball, parts.mass[2], added, vol, cda, fpt, None)
+        let mut r = self.body_rows(t, k, &self.ball, parts.mass[2], added, vol, cda, fpt, None);
+        if let (Some(wake), true) = (&self.wake, self.params.aerodynamics) {
+            // At the mass centre: no moment.
+            let u = sub(k.xd, self.wind.velocity(k.x, t));
+            let f = wake.force(k.x[2], u, air.density_kgpm3, area);
+            for c in 0..3 {
+                r[c] -= f[c];
+            }
+        }
+        r
     }
 
     /// The residual, generic over the scalar: the same kernels the local Jacobian

@@ -54,6 +54,9 @@ pub struct BallParams {
     pub unwinder_mass_kg: f64,
     /// Hold the ball still (validation: the pendulum of case B) (default: `false`).
     pub held_fixed: bool,
+    /// The wake-induced path oscillation (default: off; parameters as in
+    /// [`WakeParams`](crate::physics::wake::WakeParams)).
+    pub wake: crate::physics::wake::WakeParams,
 }
 
 impl Default for BallParams {
@@ -71,6 +74,7 @@ impl Default for BallParams {
             inertia_kgm2: 0.3,
             unwinder_mass_kg: 0.03,
             held_fixed: false,
+            wake: crate::physics::wake::WakeParams::default(),
         }
     }
 }

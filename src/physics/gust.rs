@@ -154,7 +154,7 @@ struct Component {
 /// stay below 10⁶ rad over a whole flight; the tests hold it against libm.
 // The constants as published, to more digits than a double holds; each rounds to its double.
 #[allow(clippy::excessive_precision)]
-fn sin_cos4(x: f64x4) -> (f64x4, f64x4) {
+pub(crate) fn sin_cos4(x: f64x4) -> (f64x4, f64x4) {
     const SHIFT: f64 = 6_755_399_441_055_744.0;
     const P1: f64 = 1.570_796_326_734_125_614_17;
     const P2: f64 = 6.077_100_506_303_965_976_6e-11;

@@ -8,6 +8,8 @@
 //! - [`wind`]: the mean wind ([`wind::Wind`]): calm, the paper's polynomial (15), a default
 //!   whole-flight profile, a table profile; optional gusts.
 //! - [`gust`]: the paper's random gust component, amplitudes shaped by a Dryden spectrum.
+//! - [`vertical`]: vertical air motion, turbulence with intensity by height and gravity waves.
+//! - [`wake`]: the balloon's wake-induced path oscillation at its Strouhal frequency.
 //! - [`balloon`]: gas fill, expansion by the ideal gas law against the air and the latex film's
 //!   Mooney–Rivlin superpressure, burst.
 //!
@@ -19,6 +21,8 @@ pub mod atmosphere;
 pub mod balloon;
 pub mod drag;
 pub mod gust;
+pub mod vertical;
+pub mod wake;
 pub mod wind;
 
 /// The scalar the models are evaluated on: `f64` or a `num_dual` dual number over `f64`

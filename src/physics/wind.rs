@@ -12,6 +12,7 @@ use serde::Deserialize;
 
 use super::Scalar;
 use super::gust::{GustError, GustParams, Gusts};
+use super::vertical::{VerticalAirMotion, VerticalError, VerticalParams};
 
 /// Reference height z₁ of the paper's polynomial (15), m.
 pub const PAPER_Z1_M: f64 = 1000.0;
@@ -88,6 +89,9 @@ pub enum WindError {
     /// Invalid gust parameters.
     #[error(transparent)]
     Gust(#[from] GustError),
+    /// Invalid vertical-air-motion parameters.
+    #[error(transparent)]
+    Vertical(#[from] VerticalError),
 }
 
 /// Wind by altitude from a table: linear interpolation between rows, held constant below the
@@ -292,12 +296,14 @@ enum MeanWind {
     Table(Arc<WindTable>),
 }
 
-/// A wind field: mean profile plus optional gusts. Cheap to clone; the caller may swap the
-/// flight's `Wind` at any simulation time (the node feeds profiles from a topic).
+/// A wind field: mean profile plus optional gusts and vertical air motion. Cheap to clone;
+/// the caller may swap the flight's `Wind` at any simulation time (the node feeds profiles
+/// from a topic).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Wind {
     mean: MeanWind,
     gusts: Option<Gusts>,
+    vertical: Option<VerticalAirMotion>,
 }
 
 impl Default for Wind {
@@ -312,6 +318,7 @@ impl Wind {
         Self {
             mean: MeanWind::Calm,
             gusts: None,
+            vertical: None,
         }
     }
 
@@ -323,6 +330,7 @@ impl Wind {
         Self {
             mean: MeanWind::Paper,
             gusts: None,
+            vertical: None,
         }
     }
 
@@ -331,6 +339,7 @@ impl Wind {
         Self {
             mean: MeanWind::Profile(params),
             gusts: None,
+            vertical: None,
         }
     }
 
@@ -339,6 +348,7 @@ impl Wind {
         Self {
             mean: MeanWind::Table(Arc::new(table)),
             gusts: None,
+            vertical: None,
         }
     }
 
@@ -364,6 +374,17 @@ impl Wind {
         self.gusts.as_ref()
     }
 
+    /// The same wind with vertical air motion added (replacing any previous one).
+    pub fn with_vertical(mut self, vertical: VerticalAirMotion) -> Self {
+        self.vertical = Some(vertical);
+        self
+    }
+
+    /// The vertical air motion, if any.
+    pub fn vertical(&self) -> Option<&VerticalAirMotion> {
+        self.vertical.as_ref()
+    }
+
     /// Mean wind only (no gusts) at altitude `z_m`, m/s (east, north, up).
     pub fn mean_velocity<T: Scalar>(&self, z_m: T) -> [T; 3] {
         match &self.mean {
@@ -382,6 +403,9 @@ impl Wind {
             for k in 0..3 {
                 v[k] += dv[k];
             }
+        }
+        if let Some(w) = &self.vertical {
+            v[2] += w.velocity(position_m, t_s);
         }
         v
     }
@@ -432,6 +456,8 @@ pub struct WindConfig {
     pub profile: DefaultProfile,
     /// Gusts (default: off; parameters as in [`GustParams`]).
     pub gusts: GustParams,
+    /// Vertical air motion (default: off; parameters as in [`VerticalParams`]).
+    pub vertical: VerticalParams,
 }
 
 impl WindConfig {
@@ -444,8 +470,14 @@ impl WindConfig {
             WindKind::Default => Wind::profile(self.profile),
             WindKind::Table => Wind::table_from_csv(table_csv.ok_or(WindError::MissingTable)?)?,
         };
-        Ok(if self.gusts.enabled {
+        let wind = if self.gusts.enabled {
             wind.with_gusts(Gusts::sample(&self.gusts, rng)?)
+        } else {
+            wind
+        };
+        // Drawn after the gusts, so enabling it leaves the gusts of a seed as they were.
+        Ok(if self.vertical.enabled {
+            wind.with_vertical(VerticalAirMotion::sample(&self.vertical, rng)?)
         } else {
             wind
         })

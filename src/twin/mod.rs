@@ -228,6 +228,10 @@ impl Twin {
                 }
             }
         }
+        // A profile from outside replaces the mean wind only; the air's own vertical motion stays.
+        if let Some(v) = self.flight.wind().vertical() {
+            wind = wind.with_vertical(v.clone());
+        }
         let t = self.flight.time_s();
         self.flight.set_wind(wind, t);
         Ok(t)

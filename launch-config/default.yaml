@@ -14,7 +14,13 @@ radiosonde_twin:
     flight:
       wind:
         kind: default            # boundary layer + jet stream aloft
-        gusts: {enabled: true, sigma_mps: 0.3}
+        # The motion real telemetry shows, calibrated with `sondetwin compare` on the three
+        # shared RS41 flights: anisotropic gusts (vertical rms 0.45 of the horizontal),
+        # vertical air motion by height, and the balloon's wake (below).
+        gusts: {enabled: true, sigma_mps: 1.7, vertical_ratio: 0.45}
+        vertical: {enabled: true}
+      balloon:
+        wake: {enabled: true, lift_coefficient: 0.25, drag_fluctuation_coefficient: 0.3}
     downlink:
       serial: S2000001
       tx_frequency_mhz: 402.5

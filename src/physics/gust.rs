@@ -42,6 +42,12 @@ pub struct GustParams {
     pub frequency_max_hz: f64,
     /// Number of sinusoidal components (default: `64`; at least 3 for an isotropic rms).
     pub components: usize,
+    /// Rms of the vertical component relative to the horizontal ones (default: `1.0`,
+    /// isotropic). Turbulence in the free atmosphere is anisotropic at the scales that move a
+    /// sonde: the vertical variance is the smaller (σ_w/σ_u ≈ 0.5–0.6 in stable air, e.g.
+    /// Nappo, An Introduction to Atmospheric Gravity Waves, ch. 8); scaling the vertical
+    /// amplitude leaves each wave slightly compressible, which the sonde cannot tell.
+    pub vertical_ratio: f64,
     /// Phase speed c of every wave, linking temporal and spatial frequency Ω = 2πf/c, m/s
     /// (default: `5.0`, a sonde's ascent rate).
     pub propagation_speed_mps: f64,
@@ -56,6 +62,7 @@ impl Default for GustParams {
             frequency_min_hz: 0.01,
             frequency_max_hz: 2.0,
             components: 64,
+            vertical_ratio: 1.0,
             propagation_speed_mps: 5.0,
         }
     }
@@ -119,6 +126,12 @@ impl GustParams {
             self.components as f64,
             self.components >= 1,
             "must be ≥ 1",
+        )?;
+        check(
+            "vertical_ratio",
+            self.vertical_ratio,
+            self.vertical_ratio.is_finite() && self.vertical_ratio >= 0.0,
+            "must be finite and ≥ 0",
         )?;
         check(
             "propagation_speed_mps",
@@ -280,11 +293,12 @@ impl Gusts {
                 .iter()
                 .map(|c| 0.5 * c.amplitude_mps[axis].powi(2))
                 .sum();
-            *s = if var > 0.0 {
-                params.sigma_mps / var.sqrt()
+            let sigma = if axis == 2 {
+                params.sigma_mps * params.vertical_ratio
             } else {
-                0.0
+                params.sigma_mps
             };
+            *s = if var > 0.0 { sigma / var.sqrt() } else { 0.0 };
         }
         for c in &mut raw {
             for (a, s) in c.amplitude_mps.iter_mut().zip(scale) {
@@ -510,6 +524,29 @@ mod tests {
             }
         }
         assert!(worst < 1e-12, "largest difference {worst:e} m/s");
+    }
+
+    #[test]
+    fn vertical_ratio_scales_only_the_vertical_rms() {
+        let p = GustParams {
+            vertical_ratio: 0.4,
+            ..GustParams::default()
+        };
+        let g = Gusts::from_seed(&p, 5).unwrap();
+        let rms = |axis: usize| {
+            let amp = &g.blocks.amp[axis];
+            amp.iter()
+                .map(|a| a.to_array().iter().map(|x| 0.5 * x * x).sum::<f64>())
+                .sum::<f64>()
+                .sqrt()
+        };
+        for (axis, want) in [(0, 0.5), (1, 0.5), (2, 0.2)] {
+            assert!(
+                (rms(axis) - want).abs() < 1e-12,
+                "axis {axis}: {}",
+                rms(axis)
+            );
+        }
     }
 
     #[test]

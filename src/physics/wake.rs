@@ -181,13 +181,14 @@ impl Wake {
     /// A table's value at z, linear between the nodes, held beyond the grid.
     fn lookup<T: Scalar>(table: &[f64], z: T) -> T {
         let s = (z.re() - Z_MIN_M) / DZ_M;
-        if s <= 0.0 {
+        // NaN (a diverging Newton iterate) lands here too; the solver rejects that slab.
+        if s.is_nan() || s <= 0.0 {
             return T::from(table[0]);
         }
-        let j = s.floor() as usize;
-        if j + 1 >= table.len() {
+        if s >= (table.len() - 1) as f64 {
             return T::from(table[table.len() - 1]);
         }
+        let j = s.floor() as usize;
         let slope = (table[j + 1] - table[j]) / DZ_M;
         (z - (Z_MIN_M + j as f64 * DZ_M)) * slope + table[j]
     }

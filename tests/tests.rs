@@ -5,6 +5,7 @@ mod downlink_roundtrip;
 mod downlink_udp;
 mod downlink_vectors;
 mod flight_physics;
+mod fidelity;
 mod flight_validation;
 mod fsk;
 mod interop_dds;

@@ -271,6 +271,8 @@ pub struct FlightSystem {
     pub(crate) tau_s: f64,
     /// After the burst: the top body without gas, its remnant and parachute.
     pub(crate) descent: Option<Descent>,
+    /// The balloon's wake force, if on (a function of the ball's state: exact Jacobian).
+    pub(crate) wake: Option<crate::physics::wake::Wake>,
 }
 
 pub(crate) const RADIO: usize = 0;
@@ -733,7 +735,18 @@ impl FlightSystem {
             zero
         };
         let added = air.density_kgpm3 * vol * self.params.balloon.added_mass_coefficient;
-        self.body_rows(t, k, &self.ball, parts.mass[2], added, vol, cda, fpt, None)
+        let mut r = self.body_rows(t, k, &self.ball, parts.mass[2], added, vol, cda, fpt, None);
+        if let (Some(wake), true, None) = (&self.wake, self.params.aerodynamics, &self.descent) {
+            // At the mass centre: no moment. Only an inflated balloon sheds the wake.
+            let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
+            let area = dia * dia * (std::f64::consts::PI / 4.0);
+            let u = sub(k.xd, self.wind.velocity(k.x, t));
+            let f = wake.force(k.x[2], u, air.density_kgpm3, area);
+            for c in 0..3 {
+                r[c] -= f[c];
+            }
+        }
+        r
     }
 
     /// The residual, generic over the scalar: the same kernels the local Jacobian

@@ -9,6 +9,8 @@
 //!   whole-flight profile, a table profile; optional gusts; the air's own acceleration
 //!   (∂u/∂t and Du/Dt = ∂u/∂t + (∇u)·u) for the inertial forces of the air.
 //! - [`gust`]: the paper's random gust component, amplitudes shaped by a Dryden spectrum.
+//! - [`vertical`]: vertical air motion, turbulence with intensity by height and gravity waves.
+//! - [`wake`]: the balloon's wake-induced path oscillation at its Strouhal frequency.
 //! - [`balloon`]: gas fill, expansion by the ideal gas law against the air and the latex film's
 //!   Mooney–Rivlin superpressure, burst.
 //!
@@ -20,6 +22,8 @@ pub mod atmosphere;
 pub mod balloon;
 pub mod drag;
 pub mod gust;
+pub mod vertical;
+pub mod wake;
 pub mod wind;
 
 /// The scalar the models are evaluated on: `f64` or a `num_dual` dual number over `f64`

@@ -15,6 +15,7 @@ use serde::Deserialize;
 
 use super::Scalar;
 use super::gust::{GustError, GustParams, Gusts};
+use super::vertical::{VerticalAirMotion, VerticalError, VerticalParams};
 
 /// Reference height z₁ of the paper's polynomial (15), m.
 pub const PAPER_Z1_M: f64 = 1000.0;
@@ -91,6 +92,9 @@ pub enum WindError {
     /// Invalid gust parameters.
     #[error(transparent)]
     Gust(#[from] GustError),
+    /// Invalid vertical-air-motion parameters.
+    #[error(transparent)]
+    Vertical(#[from] VerticalError),
 }
 
 /// Wind by altitude from a table: linear interpolation between rows, held constant below the
@@ -295,12 +299,14 @@ enum MeanWind {
     Table(Arc<WindTable>),
 }
 
-/// A wind field: mean profile plus optional gusts. Cheap to clone; the caller may swap the
-/// flight's `Wind` at any simulation time (the node feeds profiles from a topic).
+/// A wind field: mean profile plus optional gusts and vertical air motion. Cheap to clone;
+/// the caller may swap the flight's `Wind` at any simulation time (the node feeds profiles
+/// from a topic).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Wind {
     mean: MeanWind,
     gusts: Option<Gusts>,
+    vertical: Option<VerticalAirMotion>,
 }
 
 impl Default for Wind {
@@ -315,6 +321,7 @@ impl Wind {
         Self {
             mean: MeanWind::Calm,
             gusts: None,
+            vertical: None,
         }
     }
 
@@ -326,6 +333,7 @@ impl Wind {
         Self {
             mean: MeanWind::Paper,
             gusts: None,
+            vertical: None,
         }
     }
 
@@ -334,6 +342,7 @@ impl Wind {
         Self {
             mean: MeanWind::Profile(params),
             gusts: None,
+            vertical: None,
         }
     }
 
@@ -342,6 +351,7 @@ impl Wind {
         Self {
             mean: MeanWind::Table(Arc::new(table)),
             gusts: None,
+            vertical: None,
         }
     }
 
@@ -367,6 +377,17 @@ impl Wind {
         self.gusts.as_ref()
     }
 
+    /// The same wind with vertical air motion added (replacing any previous one).
+    pub fn with_vertical(mut self, vertical: VerticalAirMotion) -> Self {
+        self.vertical = Some(vertical);
+        self
+    }
+
+    /// The vertical air motion, if any.
+    pub fn vertical(&self) -> Option<&VerticalAirMotion> {
+        self.vertical.as_ref()
+    }
+
     /// Mean wind only (no gusts) at altitude `z_m`, m/s (east, north, up).
     pub fn mean_velocity<T: Scalar>(&self, z_m: T) -> [T; 3] {
         match &self.mean {
@@ -385,6 +406,9 @@ impl Wind {
             for k in 0..3 {
                 v[k] += dv[k];
             }
+        }
+        if let Some(w) = &self.vertical {
+            v[2] += w.velocity(position_m, t_s);
         }
         v
     }
@@ -441,6 +465,23 @@ impl Wind {
                 j.hessian[i][2][2] += mi.v2;
             }
         }
+        if let Some(w) = &self.vertical {
+            let [value, dz, dt] = w.value_and_derivatives(x[2], t_s);
+            j.velocity[2] += value;
+            j.gradient[2][2] += dz;
+            j.time_derivative[2] += dt;
+            // Its second derivatives feed only the Jacobian (Newton's rate, not the converged
+            // answer), so central differences over 1 m serve.
+            let h = 1.0;
+            let (up, down) = (
+                w.value_and_derivatives(x[2] + h, t_s),
+                w.value_and_derivatives(x[2] - h, t_s),
+            );
+            j.time_derivative_gradient[2][2] += (up[2] - down[2]) / (2.0 * h);
+            if second_order {
+                j.hessian[2][2][2] += (up[1] - down[1]) / (2.0 * h);
+            }
+        }
         j
     }
 
@@ -450,7 +491,7 @@ impl Wind {
     /// analytic. A wind component that varies in time contributes through [`Wind::jet`].
     pub fn local_acceleration<T: Scalar>(&self, position_m: [T; 3], t_s: f64) -> [T; 3] {
         let x = position_m.map(|p| p.re());
-        if self.gusts.is_none() {
+        if self.gusts.is_none() && self.vertical.is_none() {
             return [T::from(0.0); 3];
         }
         let j = self.jet(x, t_s, false);
@@ -554,6 +595,8 @@ pub struct WindConfig {
     pub profile: DefaultProfile,
     /// Gusts (default: off; parameters as in [`GustParams`]).
     pub gusts: GustParams,
+    /// Vertical air motion (default: off; parameters as in [`VerticalParams`]).
+    pub vertical: VerticalParams,
 }
 
 impl WindConfig {
@@ -566,8 +609,14 @@ impl WindConfig {
             WindKind::Default => Wind::profile(self.profile),
             WindKind::Table => Wind::table_from_csv(table_csv.ok_or(WindError::MissingTable)?)?,
         };
-        Ok(if self.gusts.enabled {
+        let wind = if self.gusts.enabled {
             wind.with_gusts(Gusts::sample(&self.gusts, rng)?)
+        } else {
+            wind
+        };
+        // Drawn after the gusts, so enabling it leaves the gusts of a seed as they were.
+        Ok(if self.vertical.enabled {
+            wind.with_vertical(VerticalAirMotion::sample(&self.vertical, rng)?)
         } else {
             wind
         })

@@ -26,4 +26,4 @@ radiosonde_twin:
     transports:
       dds: {enabled: true, localhost_only: true}
       zenoh: {enabled: true, listen_port: 7447}
-    record: {enabled: true, dir: runs, flush_interval_s: 5.0}
+    record: {enabled: true, dir: runs, flush_interval_s: 0.5}

@@ -20,7 +20,7 @@ pub struct InspectArgs {
 /// Runs `sondetwin inspect`.
 pub fn run(args: InspectArgs) -> anyhow::Result<ExitCode> {
     let rec = crate::record::Recording::open(&args.file)?;
-    if !rec.recovery.finished {
+    if !rec.recovery.finished || rec.recovery.damaged() {
         tracing::warn!("{}: {}", args.file.display(), rec.recovery);
     }
     let summary = crate::record::inspect::inspect(&rec);

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 pub mod decode;
 pub mod frames;
 pub mod inspect;
+pub mod log_filter;
 pub mod plot;
 pub mod replay;
 pub mod run;
@@ -73,12 +74,16 @@ pub fn init_tracing(verbose: u8, quiet: bool) {
     };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         tracing_subscriber::EnvFilter::new(format!(
-            "{default},rustdds=error,zenoh=warn,zenoh_transport=warn"
+            "{default},rustdds=warn,ros2_client=warn,zenoh=warn,zenoh_transport=warn"
         ))
     });
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    // The middleware crates' warnings stay visible; only their known harmless lines go.
+    let _ = tracing_subscriber::registry()
+        .with(filter)
+        .with(log_filter::DropKnownNoise)
+        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
         .try_init();
 }
 

@@ -51,7 +51,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
         }
         "mcap" => {
             let rec = crate::record::Recording::open(&args.input)?;
-            if !rec.recovery.finished {
+            if !rec.recovery.finished || rec.recovery.damaged() {
                 tracing::warn!("{}: {}", args.input.display(), rec.recovery);
             }
             crate::plot::series_from_mcap(&rec, args.accel_limit)

@@ -80,7 +80,7 @@ pub struct ReplayArgs {
 /// `ros` holds the `--ros-args` sections (`-r __node:=name`, `-r __ns:=/ns`, `-r from:=to`).
 pub fn run(args: ReplayArgs, ros_args: RosArgs) -> anyhow::Result<ExitCode> {
     let rec = crate::record::Recording::open(&args.file)?;
-    if !rec.recovery.finished {
+    if !rec.recovery.finished || rec.recovery.damaged() {
         tracing::warn!("{}: {}", args.file.display(), rec.recovery);
     }
     let options = ReplayOptions {

@@ -181,26 +181,30 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
         );
     }
     eprintln!(
-        "stopped ({}): {:.1} s simulated in {:.1} s wall, {} frames, {} wind fields applied, {} rejected{}",
+        "stopped ({}): {:.1} s simulated in {:.1} s wall, {} frames, {} wind fields applied, {} rejected, {} dropped{}",
         summary.reason,
         summary.sim_time_s,
         summary.wall_time_s,
         summary.frames,
         summary.winds_applied,
         summary.winds_rejected,
+        summary.winds_dropped,
         summary
             .recording
             .as_ref()
-            .map_or(String::new(), |r| format!(
-                ", recorded {} messages to {}",
-                r.messages_written,
-                r.path.display()
-            ))
+            .map_or(String::new(), crate::record::RecordSummary::describe)
     );
+    if let Some(failure) = &summary.failure {
+        eprintln!("error: {failure}");
+        return Ok(ExitCode::FAILURE);
+    }
     Ok(ExitCode::SUCCESS)
 }
 
-/// First SIGINT or SIGTERM: graceful shutdown. Second: exit at once.
+/// First SIGINT or SIGTERM: graceful shutdown. Later ones are acknowledged and change
+/// nothing: the shutdown is already bounded (the transports get at most 2 s), and exiting at
+/// once would leave the recording unfinished (`timeout` signals the node and its process
+/// group, so two signals at once are common). SIGKILL still stops it at once.
 async fn watch_signals(shutdown: CancellationToken) {
     use tokio::signal::unix::{SignalKind, signal};
     let (Ok(mut int), Ok(mut term)) = (
@@ -214,12 +218,13 @@ async fn watch_signals(shutdown: CancellationToken) {
         _ = int.recv() => "SIGINT",
         _ = term.recv() => "SIGTERM",
     };
-    tracing::info!("{name}: shutting down (send it again to exit at once)");
+    tracing::info!("{name}: shutting down");
     shutdown.cancel();
-    tokio::select! {
-        _ = int.recv() => {},
-        _ = term.recv() => {},
+    loop {
+        let name = tokio::select! {
+            _ = int.recv() => "SIGINT",
+            _ = term.recv() => "SIGTERM",
+        };
+        tracing::info!("{name}: already shutting down; finishing the recording first");
     }
-    eprintln!("second signal: exiting at once");
-    std::process::exit(130);
 }

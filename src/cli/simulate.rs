@@ -25,6 +25,10 @@ pub struct SimulateArgs {
     /// applied at the simulation times they were applied then (reproduces its state bit for bit).
     #[arg(long, value_name = "FILE.mcap")]
     pub wind_from: Option<PathBuf>,
+    /// Re-fly a --wind-from recording even if damaged parts of it were skipped (the wind
+    /// inputs in those parts are missing, so the flight will differ).
+    #[arg(long, requires = "wind_from")]
+    pub accept_damaged: bool,
     /// Stop after this many seconds of simulated time (default: fly to burst).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
@@ -419,7 +423,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
     }
     let (loaded, replayed) = match (&args.wind_from, &args.config) {
         (Some(rec), _) => {
-            let (loaded, replayed) = load_recorded(rec, &args.set)?;
+            let (loaded, replayed) = load_recorded(rec, &args.set, args.accept_damaged)?;
             (loaded, Some(replayed))
         }
         (None, Some(path)) => (config::load(path, &args.set)?, None),
@@ -479,9 +483,29 @@ pub struct Replayed {
     pub winds: Vec<(f64, crate::msg::WindField)>,
 }
 
-/// The config as run, seed, launch time and accepted winds of a recording.
-pub fn load_recorded(path: &Path, overrides: &[String]) -> anyhow::Result<(Loaded, Replayed)> {
+/// The config as run, seed, launch time and accepted winds of a recording. A damaged
+/// recording (parts skipped) is refused unless `accept_damaged`; then it is re-flown with a
+/// warning.
+pub fn load_recorded(
+    path: &Path,
+    overrides: &[String],
+    accept_damaged: bool,
+) -> anyhow::Result<(Loaded, Replayed)> {
     let rec = crate::record::Recording::open(path)?;
+    if rec.recovery.damaged() {
+        if !accept_damaged {
+            bail!(
+                "{} is damaged: {}; wind inputs in the skipped parts are missing, so the re-flown flight would differ (pass --accept-damaged to re-fly it anyway)",
+                path.display(),
+                rec.recovery
+            );
+        }
+        tracing::warn!(
+            "{} is damaged: {}; re-flying what was read",
+            path.display(),
+            rec.recovery
+        );
+    }
     let meta = rec.sondetwin_metadata().with_context(|| {
         format!(
             "{}: no `sondetwin` metadata (not a sondetwin recording?)",

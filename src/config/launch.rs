@@ -15,7 +15,8 @@ pub struct LaunchSite {
     /// Ellipsoidal height of the launch point in metres (default: `104.0`).
     pub altitude_m: f64,
     /// Launch time: `now` (the wall clock at start) or an RFC 3339 UTC time such as
-    /// `2026-06-01T11:30:00Z` (default: `now`). Recorded and accelerated runs keep their own.
+    /// `2026-06-01T11:30:00Z` (default: `now`), within [`EARLIEST_LAUNCH`, `LATEST_LAUNCH`).
+    /// Recorded and accelerated runs keep their own.
     pub time: String,
 }
 
@@ -29,6 +30,13 @@ impl Default for LaunchSite {
         }
     }
 }
+
+/// Earliest launch time: the GPS epoch. An RS41 frame carries GPS week and time of week, which
+/// cannot say anything earlier.
+pub const EARLIEST_LAUNCH: &str = "1980-01-06T00:00:00Z";
+/// Launch times must be before this: every stamp is UTC nanoseconds in an `i64` (as ROS 2
+/// and MCAP keep them), which ends on 2262-04-11; the margin holds any flight.
+pub const LATEST_LAUNCH: &str = "2262-01-01T00:00:00Z";
 
 impl LaunchSite {
     /// Checks ranges; errors name the key.
@@ -68,13 +76,23 @@ impl LaunchSite {
         if self.time.trim() == "now" {
             return Ok(now_unix_s);
         }
-        chrono::DateTime::parse_from_rfc3339(self.time.trim())
-            .map(|t| t.timestamp_micros() as f64 * 1e-6)
-            .map_err(|e| ConfigError::Invalid {
-                key: "launch.time".to_owned(),
-                value: self.time.clone(),
-                reason: format!("{e}; write `now` or an RFC 3339 time like 2026-06-01T11:30:00Z"),
-            })
+        let invalid = |reason: String| ConfigError::Invalid {
+            key: "launch.time".to_owned(),
+            value: self.time.clone(),
+            reason,
+        };
+        let t = chrono::DateTime::parse_from_rfc3339(self.time.trim()).map_err(|e| {
+            invalid(format!(
+                "{e}; write `now` or an RFC 3339 time like 2026-06-01T11:30:00Z"
+            ))
+        })?;
+        let bound = |s: &str| chrono::DateTime::parse_from_rfc3339(s).expect("a valid bound");
+        if t < bound(EARLIEST_LAUNCH) || t >= bound(LATEST_LAUNCH) {
+            return Err(invalid(format!(
+                "must be within [{EARLIEST_LAUNCH}, {LATEST_LAUNCH}): the RS41's GPS week starts at the GPS epoch, and time stamps are i64 nanoseconds"
+            )));
+        }
+        Ok(t.timestamp_micros() as f64 * 1e-6)
     }
 }
 
@@ -92,6 +110,32 @@ mod tests {
         site.time = "yesterday".into();
         let err = site.validate().unwrap_err().to_string();
         assert!(err.starts_with("launch.time = yesterday"), "{err}");
+    }
+
+    #[test]
+    fn launch_time_1900_and_9999_are_refused_with_the_range() {
+        for time in [
+            "1900-01-01T00:00:00Z",
+            "9999-12-31T00:00:00Z",
+            "1980-01-05T23:59:59Z",
+        ] {
+            let site = LaunchSite {
+                time: time.into(),
+                ..Default::default()
+            };
+            let err = site.validate().unwrap_err().to_string();
+            assert!(
+                err.contains("launch.time")
+                    && err.contains(EARLIEST_LAUNCH)
+                    && err.contains(LATEST_LAUNCH),
+                "{err}"
+            );
+        }
+        let site = LaunchSite {
+            time: EARLIEST_LAUNCH.into(),
+            ..Default::default()
+        };
+        assert!(site.validate().is_ok());
     }
 
     #[test]

@@ -114,8 +114,8 @@ pub struct RecordParams {
     pub enabled: bool,
     /// Folder of `<serial>-<launch time>.mcap` files (default: `runs`); `--record FILE` wins.
     pub dir: String,
-    /// Wall-clock seconds between flushes, which bound what a crash can lose (default: `5.0`,
-    /// at most `10`).
+    /// Wall-clock seconds between flushes, which bound what a crash can lose (default: `0.5`,
+    /// at most `1`).
     pub flush_interval_s: f64,
 }
 
@@ -124,7 +124,7 @@ impl Default for RecordParams {
         Self {
             enabled: true,
             dir: "runs".into(),
-            flush_interval_s: 5.0,
+            flush_interval_s: 0.5,
         }
     }
 }
@@ -295,11 +295,12 @@ impl LaunchConfig {
             }
         }
         let f = self.record.flush_interval_s;
-        if !(f.is_finite() && f > 0.0 && f <= 10.0) {
+        if !(0.05..=1.0).contains(&f) {
             return Err(ConfigError::Invalid {
                 key: "record.flush_interval_s".into(),
                 value: f.to_string(),
-                reason: "must be within (0, 10] s so a crash loses at most 10 s".into(),
+                reason: "must be within [0.05, 1] s so a crash loses at most 1 s of wall time"
+                    .into(),
             });
         }
         Ok(())

@@ -71,6 +71,7 @@ pub enum ConfigError {
 /// Accepts the node's own name or the ROS 2 wildcard `/**` as the top key; when both are
 /// present, the node's own entries win, as in ROS 2.
 pub fn parse_parameter_file(origin: &str, text: &str) -> Result<Value, ConfigError> {
+    check_bounds(origin, text)?;
     let doc: Value = serde_yaml_ng::from_str(text).map_err(|source| ConfigError::Yaml {
         origin: origin.to_owned(),
         source,
@@ -97,6 +98,56 @@ pub fn parse_parameter_file(origin: &str, text: &str) -> Result<Value, ConfigErr
         ));
     }
     Ok(merged)
+}
+
+/// Largest launch config (or `--set` value) read, bytes: real ones are a few kilobytes.
+pub const MAX_CONFIG_BYTES: usize = 1 << 20;
+/// Deepest nesting of `[`/`{` accepted, and deepest indentation in columns: the deepest real
+/// key is six levels down.
+pub const MAX_NESTING: usize = 64;
+/// Deepest indentation accepted, in columns.
+pub const MAX_INDENT: usize = 256;
+
+/// Bounds the text before the YAML parser sees it: a document nested 100 000 deep took the
+/// parser over 20 s to reject.
+fn check_bounds(origin: &str, text: &str) -> Result<(), ConfigError> {
+    let too = |what: String| ConfigError::Shape {
+        origin: origin.to_owned(),
+        found: what,
+    };
+    if text.len() > MAX_CONFIG_BYTES {
+        return Err(too(format!(
+            "but it has {} bytes (at most {MAX_CONFIG_BYTES})",
+            text.len()
+        )));
+    }
+    for (n, line) in text.lines().enumerate() {
+        let indent = line.len() - line.trim_start_matches([' ', '\t']).len();
+        if indent > MAX_INDENT {
+            return Err(too(format!(
+                "but line {} is indented {indent} columns (at most {MAX_INDENT})",
+                n + 1
+            )));
+        }
+    }
+    // Flow nesting, roughly: brackets inside quotes or comments count too, which only makes
+    // the bound stricter for texts no real config resembles.
+    let mut depth = 0usize;
+    for c in text.bytes() {
+        match c {
+            b'[' | b'{' => {
+                depth += 1;
+                if depth > MAX_NESTING {
+                    return Err(too(format!(
+                        "but it nests `[`/`{{` deeper than {MAX_NESTING} levels"
+                    )));
+                }
+            }
+            b']' | b'}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 fn shape(origin: &str, found: &str) -> ConfigError {
@@ -147,6 +198,7 @@ pub fn set_dotted(tree: &mut Value, path: &str, raw: &str, arg: &str) -> Result<
     if path.is_empty() || path.split('.').any(str::is_empty) {
         return Err(override_err(arg, "empty key"));
     }
+    check_bounds(&format!("--set {arg}"), raw)?;
     let value: Value = serde_yaml_ng::from_str(raw).map_err(|source| ConfigError::Yaml {
         origin: format!("--set {arg}"),
         source,
@@ -196,6 +248,32 @@ pub fn deserialize<T: DeserializeOwned>(origin: &str, tree: Value) -> Result<T, 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn yaml_nested_100k_deep_is_refused_at_once() {
+        let deep = format!(
+            "radiosonde_twin:\n  ros__parameters:\n    seed: {}1{}\n",
+            "[".repeat(100_000),
+            "]".repeat(100_000)
+        );
+        let t = std::time::Instant::now();
+        let e = parse_parameter_file("deep.yaml", &deep)
+            .unwrap_err()
+            .to_string();
+        assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
+        assert!(
+            e.contains("deep.yaml") && e.contains("deeper than 64"),
+            "{e}"
+        );
+        let mut tree = Value::Mapping(Mapping::new());
+        let e = set_dotted(&mut tree, "seed", &"{".repeat(100_000), "seed=…").unwrap_err();
+        assert!(e.to_string().contains("deeper"), "{e}");
+        let big = "#".repeat(MAX_CONFIG_BYTES + 1);
+        let e = parse_parameter_file("big.yaml", &big)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bytes"), "{e}");
+    }
 
     #[derive(Debug, serde::Deserialize, PartialEq)]
     #[serde(deny_unknown_fields)]

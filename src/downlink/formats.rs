@@ -66,10 +66,17 @@ pub fn from_hex(s: &str) -> Result<Vec<u8>, String> {
     if s.len() % 2 != 0 {
         return Err(format!("odd number of hex digits ({})", s.len()));
     }
-    (0..s.len() / 2)
-        .map(|i| {
-            u8::from_str_radix(&s[2 * i..2 * i + 2], 16)
-                .map_err(|_| format!("not hex at character {}", 2 * i))
+    // By bytes, not by `str` slices: a multi-byte character would put a slice boundary
+    // inside it (and panic); every non-hex byte is an error naming its offset.
+    s.as_bytes()
+        .chunks(2)
+        .enumerate()
+        .map(|(i, pair)| {
+            let digit = |b: u8| (b as char).to_digit(16);
+            match (digit(pair[0]), digit(pair[1])) {
+                (Some(hi), Some(lo)) => Ok((hi * 16 + lo) as u8),
+                _ => Err(format!("not hex at character {}", 2 * i)),
+            }
         })
         .collect()
 }
@@ -290,6 +297,17 @@ mod tests {
                 reason: "not hex at character 2".into()
             }
         );
+    }
+
+    #[test]
+    fn rawhex_of_non_utf8_or_multibyte_text_is_an_error_not_a_panic() {
+        let mut d = Rs41Decoder::new();
+        for input in [&b"\xff\xfe\n"[..], "é0\n".as_bytes(), "0é\n".as_bytes(), "€€\n".as_bytes()] {
+            for format in [InputFormat::Rawhex, InputFormat::Xorhex] {
+                let e = decode_input(input, format, &mut d).unwrap_err();
+                assert!(matches!(e, InputError::Hex { line: 1, .. }), "{e}");
+            }
+        }
     }
 
     #[test]

@@ -137,9 +137,42 @@ impl UdpOutput {
 pub struct UdpOutputs {
     /// Decoder JSON, one object per datagram, as a ground station takes in its UDP input mode
     /// (default enabled, `127.0.0.1:50000`).
+    #[serde(deserialize_with = "decoder_json_over_default")]
     pub decoder_json: UdpOutput,
     /// PAYLOAD_SUMMARY JSON for chase-map software (default enabled, `127.0.0.1:55673`).
+    #[serde(deserialize_with = "payload_summary_over_default")]
     pub payload_summary: UdpOutput,
+}
+
+/// A [`UdpOutput`] as written in a config: each key may be left out and keeps the feed's own
+/// default (the two feeds differ in their default address, so a struct-level default cannot
+/// give it).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UdpOutputKeys {
+    enabled: Option<bool>,
+    address: Option<String>,
+}
+
+impl UdpOutputKeys {
+    fn over(self, default: UdpOutput) -> UdpOutput {
+        UdpOutput {
+            enabled: self.enabled.unwrap_or(default.enabled),
+            address: self.address.unwrap_or(default.address),
+        }
+    }
+}
+
+fn decoder_json_over_default<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<UdpOutput, D::Error> {
+    Ok(UdpOutputKeys::deserialize(d)?.over(UdpOutputs::default().decoder_json))
+}
+
+fn payload_summary_over_default<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<UdpOutput, D::Error> {
+    Ok(UdpOutputKeys::deserialize(d)?.over(UdpOutputs::default().payload_summary))
 }
 
 impl Default for UdpOutputs {

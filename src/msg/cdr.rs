@@ -22,6 +22,12 @@ pub enum CdrError {
     Payload { type_name: String, reason: String },
     #[error("{type_name}: {extra} bytes after the message (at most 3 bytes of padding allowed)")]
     TrailingBytes { type_name: String, extra: usize },
+    #[error("{type_name}: {len} bytes exceeds the bound of {bound} bytes; not decoded")]
+    TooLarge {
+        type_name: String,
+        len: usize,
+        bound: usize,
+    },
 }
 
 /// Encodes `value` as CDR little endian behind [`HEADER_LE`].

@@ -120,6 +120,17 @@ pub enum WindFieldError {
     },
     #[error("wind field: gust_intensity_mps = {value} is infinite")]
     GustInfinite { value: f64 },
+    #[error("wind field: gust_intensity_mps = {value} m/s exceeds the bound of {bound_mps} m/s")]
+    GustTooStrong { value: f64, bound_mps: f64 },
+    #[error("wind field: {levels} levels exceeds the bound of {bound} levels")]
+    TooManyLevels { levels: usize, bound: usize },
+    #[error("wind field: altitude_m[{index}] = {value} m is outside [{min_m}, {max_m}] m")]
+    AltitudeOutOfRange {
+        index: usize,
+        value: f64,
+        min_m: f64,
+        max_m: f64,
+    },
 }
 
 impl WindField {
@@ -127,12 +138,32 @@ impl WindField {
     pub const MAX_HORIZONTAL_SPEED_MPS: f64 = 150.0;
     /// `MAX_VERTICAL_SPEED_MPS` of the `.msg`: bound on |w|.
     pub const MAX_VERTICAL_SPEED_MPS: f64 = 30.0;
+    /// Bound on `gust_intensity_mps` (RMS gust speed): the strongest turbulence a sonde meets
+    /// in a thunderstorm is a few m/s RMS; beyond this the gust field only slows the solver
+    /// (100 m/s took the node from 5× to 1.5× real time) or breaks it (1e6 m/s).
+    pub const MAX_GUST_INTENSITY_MPS: f64 = 15.0;
+    /// Bound on the number of levels: weather-model soundings have one to two hundred; the
+    /// interpolation's cost and the recording's size grow with it.
+    pub const MAX_LEVELS: usize = 2048;
+    /// Bound on the CDR bytes of one message (checked before decoding): four arrays of
+    /// [`Self::MAX_LEVELS`] doubles, a header and slack.
+    pub const MAX_MESSAGE_BYTES: usize = 4 * 8 * Self::MAX_LEVELS + 4096;
+    /// Lowest altitude a level may have, m (the Dead Sea shore is at −430 m).
+    pub const MIN_ALTITUDE_M: f64 = -1000.0;
+    /// Highest altitude a level may have, m (latex balloons burst below 50 km).
+    pub const MAX_ALTITUDE_M: f64 = 100_000.0;
 
     /// Checks the rules of `WindField.msg`.
     pub fn validate(&self) -> Result<(), WindFieldError> {
         let levels = self.altitude_m.len();
         if levels == 0 {
             return Err(WindFieldError::Empty);
+        }
+        if levels > Self::MAX_LEVELS {
+            return Err(WindFieldError::TooManyLevels {
+                levels,
+                bound: Self::MAX_LEVELS,
+            });
         }
         let columns: [(&'static str, &[f64]); 3] = [
             ("u_mps", &self.u_mps),
@@ -159,6 +190,19 @@ impl WindField {
                     value,
                 });
             }
+        }
+        if let Some((index, &value)) = self
+            .altitude_m
+            .iter()
+            .enumerate()
+            .find(|(_, a)| !(Self::MIN_ALTITUDE_M..=Self::MAX_ALTITUDE_M).contains(*a))
+        {
+            return Err(WindFieldError::AltitudeOutOfRange {
+                index,
+                value,
+                min_m: Self::MIN_ALTITUDE_M,
+                max_m: Self::MAX_ALTITUDE_M,
+            });
         }
         for (index, pair) in self.altitude_m.windows(2).enumerate() {
             if pair[1] <= pair[0] {
@@ -195,6 +239,12 @@ impl WindField {
         if self.gust_intensity_mps.is_infinite() {
             return Err(WindFieldError::GustInfinite {
                 value: self.gust_intensity_mps,
+            });
+        }
+        if self.gust_intensity_mps > Self::MAX_GUST_INTENSITY_MPS {
+            return Err(WindFieldError::GustTooStrong {
+                value: self.gust_intensity_mps,
+                bound_mps: Self::MAX_GUST_INTENSITY_MPS,
             });
         }
         Ok(())
@@ -273,5 +323,44 @@ mod tests {
             Err(WindFieldError::LengthMismatch { field: "w_mps", .. })
         ));
         assert_eq!(WindField::default().validate(), Err(WindFieldError::Empty));
+    }
+
+    #[test]
+    fn gust_1e6_and_gust_100_are_refused() {
+        for g in [1e6, 100.0, 15.01] {
+            let mut w = good();
+            w.gust_intensity_mps = g;
+            assert!(
+                matches!(w.validate(), Err(WindFieldError::GustTooStrong { .. })),
+                "{g}"
+            );
+        }
+        let mut w = good();
+        w.gust_intensity_mps = WindField::MAX_GUST_INTENSITY_MPS;
+        assert_eq!(w.validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_million_levels_are_refused_before_they_are_scanned() {
+        let n = 1_000_000;
+        let w = WindField {
+            altitude_m: (0..n).map(f64::from).collect(),
+            u_mps: vec![0.0; n as usize],
+            v_mps: vec![0.0; n as usize],
+            ..good()
+        };
+        assert!(matches!(
+            w.validate(),
+            Err(WindFieldError::TooManyLevels {
+                levels: 1_000_000,
+                ..
+            })
+        ));
+        let mut w = good();
+        w.altitude_m[2] = 1e300;
+        assert!(matches!(
+            w.validate(),
+            Err(WindFieldError::AltitudeOutOfRange { index: 2, .. })
+        ));
     }
 }

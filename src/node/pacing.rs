@@ -25,6 +25,14 @@ impl fmt::Display for Speed {
     }
 }
 
+impl Speed {
+    /// Slowest factor accepted: a thousandth of real time (one simulated tick of 0.1 s every
+    /// 100 s of wall time). Smaller factors put deadlines beyond what a clock can hold.
+    pub const MIN_FACTOR: f64 = 1e-3;
+    /// Fastest factor accepted; beyond it a factor is no different from `max`.
+    pub const MAX_FACTOR: f64 = 1e6;
+}
+
 impl FromStr for Speed {
     type Err = String;
 
@@ -33,9 +41,11 @@ impl FromStr for Speed {
             return Ok(Speed::Max);
         }
         match s.parse::<f64>() {
-            Ok(x) if x.is_finite() && x > 0.0 => Ok(Speed::Factor(x)),
+            Ok(x) if (Self::MIN_FACTOR..=Self::MAX_FACTOR).contains(&x) => Ok(Speed::Factor(x)),
             _ => Err(format!(
-                "speed `{s}`: expected a factor > 0 (1 = real time, 10, 100) or `max`"
+                "speed `{s}`: expected a factor within [{}, {}] (1 = real time, 10, 100) or `max`",
+                Self::MIN_FACTOR,
+                Self::MAX_FACTOR
             )),
         }
     }
@@ -140,6 +150,15 @@ mod tests {
         let err = "-1".parse::<Speed>().unwrap_err();
         assert!(err.contains("-1") && err.contains("max"), "{err}");
         assert!("fast".parse::<Speed>().is_err());
+    }
+
+    #[test]
+    fn speed_1e_20_is_refused_not_a_panic_later() {
+        let err = "1e-20".parse::<Speed>().unwrap_err();
+        assert!(err.contains("0.001"), "{err}");
+        assert!("1e300".parse::<Speed>().is_err());
+        let p = Pacer::new("0.001".parse().unwrap(), Instant::now(), 0.0);
+        assert!(p.deadline(1e6).is_some());
     }
 
     #[test]

@@ -10,15 +10,19 @@
 //!
 //! Channels and their back-pressure:
 //! - wind inputs → flight: bounded ([`WIND_QUEUE_DEPTH`]); when full, the transports drop the
-//!   newest input and count it (the flight only ever applies the newest field anyway).
+//!   newest input and count it; the publisher turns new drops into a warning (rate-limited)
+//!   and an event, and the summary reports them. Every input is accounted for: applied +
+//!   rejected + dropped = received.
 //! - flight → publisher: bounded ([`OUTPUT_QUEUE_DEPTH`] ticks); when full, the flight
 //!   *waits*: nothing is skipped, the flight slows down and the pacer reports the lag.
 //! - publisher → recorder: bounded; when full, the publisher waits (the recording loses
 //!   nothing).
 //!
-//! Shutdown (signal, duration, burst): the flight thread stops stepping, emits the final state
-//! and a shutdown event and closes its channel; the publisher drains it, then Zenoh is closed
-//! (its liveliness tokens vanish at once), then DDS, then the recording is finished.
+//! Shutdown (signal, duration, burst, a flight error, a panic of the flight thread): the flight
+//! thread stops stepping, emits the final state and a shutdown event saying why, and closes
+//! its channel; the publisher drains it, then Zenoh is closed (its liveliness tokens vanish at
+//! once), then DDS, then the recording is finished. A failure is returned in the summary
+//! ([`NodeSummary::failure`]) only after the recording is finished.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -28,6 +32,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 
+use super::log_limit::{LogLimiter, suppressed_note};
 use super::pacing::{LagMonitor, Pacer, Speed};
 use super::topics::{MessageSink, Topic, emit};
 use crate::config::Loaded;
@@ -81,6 +86,12 @@ pub struct NodeSummary {
     pub winds_applied: u64,
     /// Wind inputs rejected (invalid or undecodable).
     pub winds_rejected: u64,
+    /// Wind inputs dropped: the queue to the flight was full, or they arrived after the
+    /// flight had stopped.
+    pub winds_dropped: u64,
+    /// Why the run failed (a flight error with its time and cause, a panic), if it did; the
+    /// recording was finished all the same.
+    pub failure: Option<String>,
     /// Publish failures (logged, never fatal).
     pub publish_failures: u64,
     /// Recording result.
@@ -112,7 +123,17 @@ enum Item {
 struct Counters {
     winds_applied: AtomicU64,
     winds_rejected: AtomicU64,
+    /// Inputs still queued when the flight stopped.
+    winds_left_over: AtomicU64,
     max_lag_us: AtomicU64,
+    /// Simulation time reached, as `f64` bits (for events the publisher writes itself).
+    sim_time_bits: AtomicU64,
+}
+
+/// How the flight thread ended.
+struct FlightEnd {
+    reason: String,
+    failure: Option<String>,
 }
 
 /// Runs the node until `shutdown` is cancelled, the duration is reached, or burst.
@@ -194,10 +215,32 @@ pub async fn run(
         std::thread::Builder::new()
             .name("flight".into())
             .spawn(move || {
-                let reason = fly(
-                    &mut twin, &options, rate, wind_rx, &out_tx, &shutdown, &counters,
-                );
-                (twin, reason)
+                let flown = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    fly(
+                        &mut twin, &options, rate, wind_rx, &out_tx, &shutdown, &counters,
+                    )
+                }));
+                let end = flown.unwrap_or_else(|panic| {
+                    let cause = panic_text(&*panic);
+                    let t = f64::from_bits(counters.sim_time_bits.load(Ordering::Relaxed));
+                    let reason = format!("the flight thread panicked at t = {t:.3} s: {cause}");
+                    tracing::error!("{reason}");
+                    // The twin's state is not trusted after a panic: only the event goes out.
+                    let _ = out_tx.blocking_send((
+                        None,
+                        vec![Item::Output(Output::Event {
+                            t_s: t,
+                            event: Event::Shutdown {
+                                reason: reason.clone(),
+                            },
+                        })],
+                    ));
+                    FlightEnd {
+                        failure: Some(reason.clone()),
+                        reason,
+                    }
+                });
+                (twin, end)
             })?
     };
 
@@ -210,6 +253,7 @@ pub async fn run(
     };
     let mut decoder = Rs41Decoder::new();
     let mut lateness_s = Vec::new();
+    let mut drops = DropReport::default();
     while let Some((deadline, batch)) = out_rx.recv().await {
         let had_frame = batch
             .iter()
@@ -245,7 +289,9 @@ pub async fn run(
         if let (Some(d), true) = (deadline, had_frame) {
             lateness_s.push(Instant::now().saturating_duration_since(d).as_secs_f64());
         }
+        drops.check(&mut sink, &counters, launch_ns, false);
     }
+    drops.check(&mut sink, &counters, launch_ns, true);
     lateness_s.sort_by(f64::total_cmp);
     let quantile = |q: f64| {
         lateness_s
@@ -254,11 +300,11 @@ pub async fn run(
     };
     let (frames, failures) = (sink.frames, sink.failures);
     drop(sink);
-    let (twin, reason) = flight_thread
-        .join()
-        .map_err(|_| anyhow::anyhow!("the flight thread panicked"))?;
-    let reason = reason?;
+    // The flight thread catches its own panics, so joining it cannot fail in practice; should
+    // it, the recording is still finished below.
+    let joined = flight_thread.join();
 
+    let dropped_by_transports = transports.dropped_wind_inputs().max(drops.reported);
     // Ordered shutdown, bounded: Zenoh, then DDS, then the recording.
     if tokio::time::timeout(Duration::from_secs(2), transports.close())
         .await
@@ -277,13 +323,25 @@ pub async fn run(
             ),
         }
     }
+    let (sim_time_s, end) = match joined {
+        Ok((twin, end)) => (twin.time_s(), end),
+        Err(_) => (
+            f64::from_bits(counters.sim_time_bits.load(Ordering::Relaxed)),
+            FlightEnd {
+                reason: "the flight thread panicked".into(),
+                failure: Some("the flight thread panicked".into()),
+            },
+        ),
+    };
     Ok(NodeSummary {
-        reason,
-        sim_time_s: twin.time_s(),
+        reason: end.reason,
+        failure: end.failure,
+        sim_time_s,
         wall_time_s: started.elapsed().as_secs_f64(),
         frames,
         winds_applied: counters.winds_applied.load(Ordering::Relaxed),
         winds_rejected: counters.winds_rejected.load(Ordering::Relaxed),
+        winds_dropped: dropped_by_transports + counters.winds_left_over.load(Ordering::Relaxed),
         publish_failures: failures,
         recording,
         max_lag_s: counters.max_lag_us.load(Ordering::Relaxed) as f64 * 1e-6,
@@ -308,6 +366,56 @@ fn advertise_all(t: &mut Transports) -> anyhow::Result<()> {
     t.advertise::<FlightEvent>(Topic::Events.name(), Topic::Events.qos())?;
     t.advertise::<Clock>(Topic::Clock.name(), Topic::Clock.qos())?;
     Ok(())
+}
+
+/// Turns the transports' count of dropped wind inputs into warnings (rate-limited) and events.
+struct DropReport {
+    reported: u64,
+    log: LogLimiter,
+}
+
+impl Default for DropReport {
+    fn default() -> Self {
+        Self {
+            reported: 0,
+            log: LogLimiter::new(Duration::from_secs(1), 3),
+        }
+    }
+}
+
+impl DropReport {
+    /// Reports drops since the last call; `last` reports them whatever the log's rate.
+    fn check(&mut self, sink: &mut Publisher<'_>, counters: &Counters, launch_ns: i64, last: bool) {
+        let total = sink.transports.dropped_wind_inputs();
+        if total <= self.reported {
+            return;
+        }
+        let new = total - self.reported;
+        let t = f64::from_bits(counters.sim_time_bits.load(Ordering::Relaxed));
+        let note = format!(
+            "{new} wind inputs dropped: the queue to the flight ({WIND_QUEUE_DEPTH} inputs) was full ({total} in all)"
+        );
+        match self.log.allow(Instant::now()) {
+            Some(n) => tracing::warn!("{note}{}", suppressed_note(n)),
+            None if last => tracing::warn!("{note}"),
+            None => return, // counted on the next report
+        }
+        self.reported = total;
+        let event = Output::Event {
+            t_s: t,
+            event: Event::WindRejected { reason: note },
+        };
+        emit(&event, launch_ns, sink);
+    }
+}
+
+/// The message of a panic payload.
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(no message)".into())
 }
 
 struct Publisher<'a> {
@@ -343,7 +451,8 @@ impl MessageSink for Publisher<'_> {
     }
 }
 
-/// The flight thread's loop. Returns why it stopped.
+/// The flight thread's loop. Returns why it stopped; whatever stopped it, the final state
+/// (unless the twin failed) and a shutdown event saying why are sent before it returns.
 fn fly(
     twin: &mut Twin,
     options: &RunOptions,
@@ -352,25 +461,38 @@ fn fly(
     out: &mpsc::Sender<(Option<Instant>, Vec<Item>)>,
     shutdown: &CancellationToken,
     counters: &Counters,
-) -> anyhow::Result<String> {
+) -> FlightEnd {
     let tick = 1.0 / state_rate_hz;
     let pacer = Pacer::new(options.speed, Instant::now(), twin.time_s());
     let mut lag = LagMonitor::new(Duration::from_secs(1), Duration::from_secs(10));
+    let mut wind_log = WindLog::default();
     let horizon = options.duration_s.unwrap_or(f64::INFINITY);
     let mut k: u64 = 0;
-    let reason = loop {
+    let outcome: Result<String, String> = loop {
+        counters
+            .sim_time_bits
+            .store(twin.time_s().to_bits(), Ordering::Relaxed);
         if shutdown.is_cancelled() {
-            break "signal".to_owned();
+            break Ok("signal".to_owned());
         }
         let mut batch = Vec::new();
         while let Ok(input) = wind_rx.try_recv() {
-            take_wind(twin, input, &mut batch, counters);
+            take_wind(twin, input, &mut batch, counters, &mut wind_log);
         }
         k += 1;
+        // The last tick lands on the horizon exactly, so a run of 30 s ends at 30 s.
         let t_next = (k as f64 * tick).min(horizon);
         let mut outputs = Vec::new();
-        twin.advance_to(t_next, &mut outputs)?;
+        let stepped = twin.advance_to(t_next, &mut outputs);
         batch.extend(outputs.into_iter().map(Item::Output));
+        if let Err(e) = stepped {
+            // What was computed before the failure still goes out.
+            let _ = out.blocking_send((None, batch));
+            break Err(format!(
+                "flight failed at t = {:.3} s: {e:#}",
+                twin.time_s()
+            ));
+        }
         let deadline = pacer.deadline(t_next);
         if let Some(deadline) = deadline {
             // Sleep in short pieces so a signal is honoured within 50 ms.
@@ -390,7 +512,7 @@ fn fly(
                 .fetch_max(lag.max_lag.as_micros() as u64, Ordering::Relaxed);
         }
         if out.blocking_send((deadline, batch)).is_err() {
-            break "publisher stopped".to_owned();
+            break Ok("publisher stopped".to_owned());
         }
         if twin.ended().is_some() {
             if options.keep_running_after_burst {
@@ -399,20 +521,41 @@ fn fly(
                     std::thread::sleep(Duration::from_millis(50));
                 }
             }
-            break "burst".to_owned();
+            break Ok("burst".to_owned());
         }
-        if twin.time_s() >= horizon {
-            break "duration reached".to_owned();
+        if t_next >= horizon {
+            break Ok("duration reached".to_owned());
         }
     };
-    let mut batch = Vec::new();
-    if twin.ended().is_none() {
-        let mut closing = Vec::new();
-        twin.finish_flags(&mut closing);
-        batch.extend(closing.into_iter().map(Item::Output));
+    wind_log.flush();
+    // Inputs that arrived too late for the flight are counted, not silently lost.
+    wind_rx.close();
+    let mut left_over = 0;
+    while wind_rx.try_recv().is_ok() {
+        left_over += 1;
     }
+    counters.winds_left_over.store(left_over, Ordering::Relaxed);
     let t = twin.time_s();
-    batch.push(Item::Output(Output::State(Box::new(twin.state_now()))));
+    counters.sim_time_bits.store(t.to_bits(), Ordering::Relaxed);
+    let mut batch = Vec::new();
+    let reason = match &outcome {
+        Ok(reason) => {
+            if twin.ended().is_none() {
+                let mut closing = Vec::new();
+                twin.finish_flags(&mut closing);
+                batch.extend(closing.into_iter().map(Item::Output));
+            }
+            reason.clone()
+        }
+        Err(failure) => {
+            tracing::error!("{failure}");
+            failure.clone()
+        }
+    };
+    let state = twin.state_now();
+    if state_is_finite(&state) {
+        batch.push(Item::Output(Output::State(Box::new(state))));
+    }
     batch.push(Item::Output(Output::Event {
         t_s: t,
         event: Event::Shutdown {
@@ -421,18 +564,68 @@ fn fly(
     }));
     let _ = out.blocking_send((None, batch));
     tracing::info!("flight stopped at t = {t:.1} s: {reason}");
-    Ok(reason)
+    FlightEnd {
+        reason,
+        failure: outcome.err(),
+    }
 }
 
-fn take_wind(twin: &mut Twin, input: WindInput, batch: &mut Vec<Item>, counters: &Counters) {
+/// Whether a state sample can be published (after a solver failure it might not be).
+fn state_is_finite(s: &crate::twin::StateSample) -> bool {
+    s.ball
+        .position_m
+        .iter()
+        .chain(&s.radio.position_m)
+        .all(|v| v.is_finite())
+}
+
+/// Rate-limited logging of wind inputs: a flood of fields, good or bad, gets a few lines a
+/// second; the counts and the events keep every one.
+struct WindLog {
+    applied: LogLimiter,
+    rejected: LogLimiter,
+}
+
+impl Default for WindLog {
+    fn default() -> Self {
+        Self {
+            applied: LogLimiter::new(Duration::from_secs(1), 3),
+            rejected: LogLimiter::new(Duration::from_secs(1), 3),
+        }
+    }
+}
+
+impl WindLog {
+    fn flush(&mut self) {
+        for (what, l) in [("applied", &self.applied), ("rejected", &self.rejected)] {
+            if l.pending() > 0 {
+                tracing::info!(
+                    "{} more wind fields {what} (not logged one by one)",
+                    l.pending()
+                );
+            }
+        }
+    }
+}
+
+fn take_wind(
+    twin: &mut Twin,
+    input: WindInput,
+    batch: &mut Vec<Item>,
+    counters: &Counters,
+    log: &mut WindLog,
+) {
     let t = twin.time_s();
-    let reject = |reason: String, field: Option<Box<WindField>>, batch: &mut Vec<Item>| {
+    let mut reject = |reason: String, field: Option<Box<WindField>>, batch: &mut Vec<Item>| {
         counters.winds_rejected.fetch_add(1, Ordering::Relaxed);
-        tracing::warn!(
-            "rejected wind field from {} on {}: {reason}",
-            input.transport,
-            input.topic
-        );
+        if let Some(n) = log.rejected.allow(Instant::now()) {
+            tracing::warn!(
+                "rejected wind field from {} on {}: {reason}{}",
+                input.transport,
+                input.topic,
+                suppressed_note(n)
+            );
+        }
         batch.push(Item::WindRejected { t_s: t, field });
         batch.push(Item::Output(Output::Event {
             t_s: t,
@@ -446,11 +639,14 @@ fn take_wind(twin: &mut Twin, input: WindInput, batch: &mut Vec<Item>, counters:
         Ok(field) => match twin.apply_wind(field) {
             Ok(t_applied) => {
                 counters.winds_applied.fetch_add(1, Ordering::Relaxed);
-                tracing::info!(
-                    "wind field from {} applied from t = {t_applied:.2} s ({} levels)",
-                    input.transport,
-                    field.altitude_m.len()
-                );
+                if let Some(n) = log.applied.allow(Instant::now()) {
+                    tracing::info!(
+                        "wind field from {} applied from t = {t_applied:.2} s ({} levels){}",
+                        input.transport,
+                        field.altitude_m.len(),
+                        suppressed_note(n)
+                    );
+                }
                 batch.push(Item::WindAccepted {
                     t_s: t_applied,
                     field: Box::new(field.clone()),

@@ -2,9 +2,11 @@
 //! order with their channels, the `sondetwin` metadata, and the recorded wind inputs.
 //!
 //! A killed run leaves no summary, so the reader never relies on one: it walks the data
-//! section record by record (each chunk decompressed and its CRC checked) and stops at the
-//! first record that is cut off or damaged. Everything before that point is kept, and
-//! [`Recovery`] says how much that was and where and why reading stopped.
+//! section record by record (each chunk decompressed and its CRC checked). A damaged record
+//! (CRC, compression, or its framing) is skipped: the reader looks for the next chunk that
+//! reads whole with its CRC and goes on from there, so one flipped bit costs one chunk. Only
+//! when nothing readable follows does it stop. [`Recovery`] says how much was read, which
+//! byte ranges were skipped and why, and where and why reading stopped.
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -107,10 +109,45 @@ pub struct Recovery {
     pub reason: Option<String>,
     /// Byte offset just past the last record read whole.
     pub good_until: u64,
+    /// Damaged byte ranges skipped, with why; reading went on after each.
+    pub skipped: Vec<SkippedRange>,
+}
+
+/// A damaged part of a recording the reader skipped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkippedRange {
+    /// First byte skipped.
+    pub from: u64,
+    /// First byte read again (the start of the next readable record).
+    pub to: u64,
+    /// What was wrong at `from`.
+    pub reason: String,
+}
+
+impl Recovery {
+    /// Whether damage was found inside the file (a file merely cut short by a crash is not
+    /// damaged: everything it holds was read).
+    pub fn damaged(&self) -> bool {
+        !self.skipped.is_empty()
+            || self
+                .reason
+                .as_ref()
+                .is_some_and(|r| !r.starts_with("cut off"))
+    }
 }
 
 impl std::fmt::Display for Recovery {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for s in &self.skipped {
+            write!(
+                f,
+                "skipped damaged bytes {}..{} ({} bytes): {}; ",
+                s.from,
+                s.to,
+                s.to - s.from,
+                s.reason
+            )?;
+        }
         match (&self.stopped_at, &self.reason) {
             (Some(at), Some(reason)) => write!(
                 f,
@@ -193,6 +230,13 @@ impl Recording {
                 break;
             }
             let Some((op, body, next)) = frame(bytes, at) else {
+                // A damaged length looks like a cut-off record; a readable chunk further on
+                // tells the two apart.
+                if let Some(to) = resync(bytes, at + 1) {
+                    rec.skip(at, to, "record length runs past the end of the file");
+                    at = to;
+                    continue;
+                }
                 let remain = bytes.len() - at;
                 let need = if remain >= 9 {
                     format!(
@@ -209,20 +253,41 @@ impl Recording {
             let record = match mcap::read::parse_record(op, body) {
                 Ok(r) => r,
                 Err(e) => {
-                    rec.stop(at, &format!("damaged record (opcode 0x{op:02x}): {e}"));
+                    let why = format!("damaged record (opcode 0x{op:02x}): {e}");
+                    if let Some(to) = resync(bytes, at + 1) {
+                        rec.skip(at, to, &why);
+                        at = to;
+                        continue;
+                    }
+                    rec.stop(at, &why);
                     break;
                 }
             };
             let mut messages = Vec::new();
             match record {
                 Record::Chunk { header, data } => {
-                    let result = mcap::read::ChunkReader::new(header, &data)
-                        .and_then(|r| r.collect::<Result<Vec<_>, _>>());
-                    let records = match result {
+                    let records = match chunk_records(header, &data) {
                         Ok(r) => r,
                         Err(e) => {
-                            rec.stop(at, &format!("damaged chunk: {e}"));
-                            break;
+                            // The framing held (the record's length led here), so the next
+                            // record is most likely right after it; else search.
+                            let why = format!("damaged chunk: {e}");
+                            let to = if readable_at(bytes, next) {
+                                Some(next)
+                            } else {
+                                resync(bytes, at + 1)
+                            };
+                            match to {
+                                Some(to) => {
+                                    rec.skip(at, to, &why);
+                                    at = to;
+                                    continue;
+                                }
+                                None => {
+                                    rec.stop(at, &why);
+                                    break;
+                                }
+                            }
                         }
                     };
                     for r in records {
@@ -258,6 +323,14 @@ impl Recording {
         }
         rec.messages.sort_by_key(|m| m.log_time_ns);
         Ok(rec)
+    }
+
+    fn skip(&mut self, from: usize, to: usize, reason: &str) {
+        self.recovery.skipped.push(SkippedRange {
+            from: from as u64,
+            to: to as u64,
+            reason: reason.to_owned(),
+        });
     }
 
     fn stop(&mut self, at: usize, reason: &str) {
@@ -372,6 +445,53 @@ impl Recording {
 }
 
 /// The record at `at`: opcode, body, and the offset after it; `None` when it is cut off.
+/// Largest uncompressed chunk the reader accepts: a damaged size field must not make it
+/// allocate without bound (the twin's chunks hold half a second of a flight, well under this).
+pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+
+/// The records of a chunk, decompressed with its CRC checked.
+fn chunk_records<'a>(
+    header: mcap::records::ChunkHeader,
+    data: &'a [u8],
+) -> Result<Vec<Record<'a>>, String> {
+    if header.uncompressed_size > MAX_CHUNK_BYTES {
+        return Err(format!(
+            "uncompressed size {} bytes exceeds the bound of {MAX_CHUNK_BYTES}",
+            header.uncompressed_size
+        ));
+    }
+    mcap::read::ChunkReader::new(header, data)
+        .and_then(|r| r.collect::<Result<Vec<_>, _>>())
+        .map_err(|e| e.to_string())
+}
+
+/// The first offset from `from` on where a chunk reads whole with its CRC, or the data-end
+/// record followed by more records: where reading can go on after damage. A chunk's CRC
+/// makes a false match in damaged bytes practically impossible.
+fn resync(bytes: &[u8], from: usize) -> Option<usize> {
+    (from..bytes.len()).find(|&p| readable_at(bytes, p))
+}
+
+/// Whether a chunk that reads whole (CRC checked), or a data end record followed by a whole
+/// record, starts at `at`.
+fn readable_at(bytes: &[u8], at: usize) -> bool {
+    const CHUNK: u8 = 0x06;
+    const DATA_END: u8 = 0x0F;
+    let Some((op, body, next)) = frame(bytes, at) else {
+        return false;
+    };
+    match op {
+        CHUNK => match mcap::read::parse_record(op, body) {
+            Ok(Record::Chunk { header, data }) => {
+                header.uncompressed_crc != 0 && chunk_records(header, &data).is_ok()
+            }
+            _ => false,
+        },
+        DATA_END => body.len() == 4 && frame(bytes, next).is_some(),
+        _ => false,
+    }
+}
+
 fn frame(bytes: &[u8], at: usize) -> Option<(u8, &[u8], usize)> {
     let op = *bytes.get(at)?;
     let len = u64::from_le_bytes(bytes.get(at + 1..at + 9)?.try_into().ok()?);

@@ -33,6 +33,9 @@ pub enum Speed {
     Max,
 }
 
+const MIN_FACTOR: f64 = crate::node::pacing::Speed::MIN_FACTOR;
+const MAX_FACTOR: f64 = crate::node::pacing::Speed::MAX_FACTOR;
+
 impl std::str::FromStr for Speed {
     type Err = String;
 
@@ -41,9 +44,10 @@ impl std::str::FromStr for Speed {
             return Ok(Speed::Max);
         }
         match s.parse::<f64>() {
-            Ok(x) if x.is_finite() && x > 0.0 => Ok(Speed::Factor(x)),
+            // The node's bounds: smaller factors put due times beyond what a clock holds.
+            Ok(x) if (MIN_FACTOR..=MAX_FACTOR).contains(&x) => Ok(Speed::Factor(x)),
             _ => Err(format!(
-                "speed `{s}`: expected a factor > 0 (e.g. 1, 10, 0.5) or `max`"
+                "speed `{s}`: expected a factor within [{MIN_FACTOR}, {MAX_FACTOR}] (e.g. 1, 10, 0.5) or `max`"
             )),
         }
     }

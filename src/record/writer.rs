@@ -1,6 +1,11 @@
 //! The MCAP writer thread: ROS 2 profile, zstd chunks, periodic flushes, a clear report of
 //! write failures that never stops the flight.
 //!
+//! Crash safety is by wall time: a chunk is closed and handed to the OS every
+//! `flush_interval` of wall time (default 0.5 s) however fast messages come, and only then,
+//! so a SIGKILL loses at most the open chunk and `messages_written` counts exactly what a
+//! reader can recover.
+//!
 //! The flight and the publishers hand messages over a bounded channel
 //! ([`RECORD_QUEUE_DEPTH`] messages). When it is full the sender *blocks*: the recording must
 //! lose nothing, so a slow disk slows the (simulated-time) flight rather than dropping data.
@@ -34,7 +39,8 @@ pub struct ChannelSpec {
 /// Options of a recording.
 #[derive(Debug, Clone)]
 pub struct RecorderOptions {
-    /// Wall-clock interval between flushes (each closes a chunk), bounding what a crash loses.
+    /// Wall-clock interval between flushes (each closes a chunk), bounding what a crash loses
+    /// (default 0.5 s).
     pub flush_interval: Duration,
     /// zstd compression of chunks.
     pub compress: bool,
@@ -43,7 +49,7 @@ pub struct RecorderOptions {
 impl Default for RecorderOptions {
     fn default() -> Self {
         Self {
-            flush_interval: Duration::from_secs(5),
+            flush_interval: Duration::from_millis(500),
             compress: true,
         }
     }
@@ -62,6 +68,24 @@ pub struct RecordSummary {
     pub flushes: u64,
     /// The first write failure, if any.
     pub error: Option<String>,
+}
+
+impl RecordSummary {
+    /// ", recorded N messages to FILE", with what was lost after a write failure.
+    pub fn describe(&self) -> String {
+        let mut text = format!(
+            ", recorded {} messages to {}",
+            self.messages_written,
+            self.path.display()
+        );
+        if self.error.is_some() {
+            text.push_str(&format!(
+                " (readable; {} more lost after a write failure)",
+                self.messages_lost
+            ));
+        }
+        text
+    }
 }
 
 /// Why a recording could not start.
@@ -181,6 +205,9 @@ impl Recorder {
             .profile("ros2")
             .library(concat!("sondetwin ", env!("CARGO_PKG_VERSION")))
             .compression(compression)
+            // Chunks close only on the wall-clock flush (or finish), so what a flush reports
+            // written is exactly what is on disk.
+            .chunk_size(None)
             .create(sink)
             .map_err(mcap_err)?;
         let mut ids = Vec::with_capacity(channels.len());
@@ -255,11 +282,17 @@ fn write_loop<W: Write + Seek>(
         }
     };
     loop {
-        let timeout = next_flush.saturating_duration_since(Instant::now());
-        let command = match rx.recv_timeout(timeout) {
-            Ok(c) => Some(c),
-            Err(RecvTimeoutError::Timeout) => None,
-            Err(RecvTimeoutError::Disconnected) => break,
+        // A steady stream never lets `recv_timeout` time out, so the flush is due by the clock
+        // whatever is queued.
+        let now = Instant::now();
+        let command = if now >= next_flush {
+            None
+        } else {
+            match rx.recv_timeout(next_flush - now) {
+                Ok(c) => Some(c),
+                Err(RecvTimeoutError::Timeout) => None,
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
         };
         let failed = summary.error.is_some();
         match command {

@@ -94,8 +94,20 @@ pub struct WindInput {
 }
 
 impl WindInput {
-    fn new(transport: TransportKind, topic: &str, bytes: Vec<u8>) -> Self {
-        let decoded = WindField::from_cdr(&bytes);
+    /// Decodes `bytes`, unless they exceed [`WindField::MAX_MESSAGE_BYTES`]: then they are
+    /// neither decoded nor kept, only their length is reported.
+    pub fn new(transport: TransportKind, topic: &str, mut bytes: Vec<u8>) -> Self {
+        let decoded = if bytes.len() > WindField::MAX_MESSAGE_BYTES {
+            let len = bytes.len();
+            bytes = Vec::new();
+            Err(CdrError::TooLarge {
+                type_name: WindField::TYPE_NAME.to_owned(),
+                len,
+                bound: WindField::MAX_MESSAGE_BYTES,
+            })
+        } else {
+            WindField::from_cdr(&bytes)
+        };
         Self {
             transport,
             topic: topic.to_owned(),

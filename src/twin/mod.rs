@@ -8,6 +8,9 @@
 //! target time or burst. Outputs are evaluated from the last slab's solution polynomials, so
 //! they land on their own instants whatever the step size.
 
+/// How close to a requested time the flight counts as there, s (far below any step).
+pub const TIME_TOLERANCE_S: f64 = 1e-6;
+
 pub mod output;
 
 pub use output::{BodySample, Event, FrameSample, Output, StateSample};
@@ -238,7 +241,8 @@ impl Twin {
         self.flight.set_wind(wind, t_s);
     }
 
-    /// Advances until simulation time `t_s` (or burst), appending outputs in time order.
+    /// Advances until simulation time `t_s` (or burst), appending outputs in time order; a
+    /// time within [`TIME_TOLERANCE_S`] of `t_s` counts as reached.
     pub fn advance_to(&mut self, t_s: f64, out: &mut Vec<Output>) -> Result<(), TwinError> {
         if !self.launched {
             self.launched = true;
@@ -268,7 +272,9 @@ impl Twin {
                 }
                 return Ok(());
             }
-            if now >= t_s {
+            // Steps of dt summed in floating point fall short of t_s by rounding (300 steps
+            // of 0.1 s reach 29.999999999999996 s); one more step would overshoot by dt.
+            if now >= t_s - TIME_TOLERANCE_S {
                 return Ok(());
             }
             match self.flight.step()? {

@@ -3,7 +3,7 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use sondetwin::cli::{Cli, run_cli};
+use sondetwin::cli::{Cli, Command, run_cli};
 use sondetwin::transport::RosArgs;
 
 fn main() -> ExitCode {
@@ -18,6 +18,16 @@ fn main() -> ExitCode {
         }
     };
     let cli = Cli::parse_from(std::iter::once(program).chain(rest));
+    if !matches!(cli.command, Command::Run(_) | Command::Replay(_)) {
+        // The one-shot commands are filters: a reader that closes the pipe early (`simulate …
+        // | head -1`) ends them quietly, as it ends any Unix filter, instead of a panic in
+        // `println!`. The node keeps Rust's default (SIGPIPE ignored), so a vanished peer is
+        // an error it handles, not its death.
+        // SAFETY: setting a signal's disposition to the default before any thread starts.
+        unsafe {
+            libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        }
+    }
     sondetwin::cli::init_tracing(cli.verbose, cli.quiet);
     match run_cli(cli, ros) {
         Ok(code) => code,

@@ -246,7 +246,7 @@ fn a_bad_config_key_and_a_bad_ros_arg_are_named() {
 }
 
 #[test]
-fn a_run_killed_after_60_s_leaves_a_recording_readers_recover_up_to_the_last_flush() {
+fn a_run_killed_after_10_s_leaves_a_recording_readers_recover_up_to_the_last_flush() {
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("killed.mcap");
     let port = free_port().to_string();
@@ -260,7 +260,7 @@ fn a_run_killed_after_60_s_leaves_a_recording_readers_recover_up_to_the_last_flu
     .stderr(Stdio::null())
     .spawn()
     .unwrap();
-    std::thread::sleep(Duration::from_secs(60));
+    std::thread::sleep(Duration::from_secs(10));
     child.kill().unwrap(); // SIGKILL: no shutdown, no summary, the open chunk is lost
     child.wait().unwrap();
     let recording = sondetwin::record::Recording::open(&rec).unwrap();
@@ -269,17 +269,17 @@ fn a_run_killed_after_60_s_leaves_a_recording_readers_recover_up_to_the_last_flu
         !r.finished,
         "a killed run cannot have finished its file: {r}"
     );
-    // Flushes every 5 s of wall time: at least ~50 s of the 60 s flown are on disk.
+    // Flushes every 0.5 s of wall time: at least ~9 s of the 10 s flown are on disk.
     let (states, _) =
         recording.decoded::<sondetwin::msg::FlightState>(sondetwin::node::topics::Topic::State);
     assert!(
-        states.len() >= 450,
+        states.len() >= 85,
         "only {} state samples recovered: {r}",
         states.len()
     );
-    println!("SIGKILL after 60 s: {r}; {} state samples", states.len());
+    println!("SIGKILL after 10 s: {r}; {} state samples", states.len());
     if let Some(py) = python(
-        "a_run_killed_after_60_s_leaves_a_recording_readers_recover_up_to_the_last_flush (Python readers)",
+        "a_run_killed_after_10_s_leaves_a_recording_readers_recover_up_to_the_last_flush (Python readers)",
     ) {
         let j = crate::record_files::check_mcap(&py, &rec);
         let n = j["mcap"]["messages"].as_u64().unwrap();

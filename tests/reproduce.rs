@@ -136,7 +136,7 @@ fn zenoh_wind_changes_the_drift_and_simulate_wind_from_reproduces_the_run_bit_fo
         String::from_utf8_lossy(&again.stderr)
     );
     let (live, replayed) = (raw(&a, "/radiosonde/state"), raw(&b, "/radiosonde/state"));
-    // The live run adds one final state at shutdown; every state on the grid must agree.
+    // Every state of the live run is on the grid; each must agree with the re-flight.
     assert!(replayed.len() >= 1200, "{} states re-flown", replayed.len());
     assert!(live.len() >= replayed.len());
     for (i, (x, y)) in live.iter().zip(&replayed).enumerate() {

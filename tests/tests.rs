@@ -1,11 +1,13 @@
 //! Integration tests: one binary, one module per concern.
 
 mod cli_frames;
+mod config_keys;
 mod downlink_roundtrip;
 mod downlink_udp;
 mod downlink_vectors;
 mod flight_validation;
 mod fsk;
+mod fuzz;
 mod interop_dds;
 mod interop_hashes;
 mod interop_peers;
@@ -13,10 +15,13 @@ mod interop_zenoh;
 mod launch_configs;
 mod msg_schema;
 mod node_run;
+mod node_sockets;
 mod physics_models;
 mod record_files;
 mod record_replay;
 mod reproduce;
+mod robustness;
+mod soak;
 mod solver_order;
 mod solver_tables;
 mod twin_downlink;

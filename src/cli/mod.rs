@@ -74,7 +74,9 @@ pub fn init_tracing(verbose: u8, quiet: bool) {
     };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         tracing_subscriber::EnvFilter::new(format!(
-            "{default},rustdds=warn,ros2_client=warn,zenoh=warn,zenoh_transport=warn"
+            // cdr_encoding warns about each malformed message it is given; the node reports
+            // those inputs itself (rate-limited, counted, as events).
+            "{default},rustdds=warn,ros2_client=warn,zenoh=warn,zenoh_transport=warn,cdr_encoding=error"
         ))
     });
     use tracing_subscriber::layer::SubscriberExt;

@@ -118,6 +118,7 @@ pub fn now_unix_s() -> f64 {
 
 struct CsvSink {
     out: std::io::BufWriter<std::fs::File>,
+    path: PathBuf,
     every: u64,
     count: u64,
 }
@@ -125,7 +126,16 @@ struct CsvSink {
 const CSV_HEADER: &str = "t_s,ball_x_m,ball_y_m,ball_z_m,ball_vx_mps,ball_vy_mps,ball_vz_mps,radio_x_m,radio_y_m,radio_z_m,radio_vx_mps,radio_vy_mps,radio_vz_mps,radio_ax_mps2,radio_ay_mps2,radio_az_mps2,radio_fx_mps2,radio_fy_mps2,radio_fz_mps2,string_length_m,tension_top_n,tension_bottom_n,air_density_kgpm3,balloon_diameter_m";
 
 impl CsvSink {
+    /// A write error that names the file (a full disk says which file it filled).
+    fn named(&self, e: std::io::Error) -> std::io::Error {
+        std::io::Error::new(e.kind(), format!("writing {}: {e}", self.path.display()))
+    }
+
     fn row(&mut self, s: &StateSample) -> std::io::Result<()> {
+        self.write_row(s).map_err(|e| self.named(e))
+    }
+
+    fn write_row(&mut self, s: &StateSample) -> std::io::Result<()> {
         self.count += 1;
         if (self.count - 1) % self.every != 0 {
             return Ok(());
@@ -314,10 +324,11 @@ pub fn simulate(
                 .with_context(|| format!("cannot create {}", p.display()))?;
             let mut sink = CsvSink {
                 out: std::io::BufWriter::new(f),
+                path: p.to_owned(),
                 every: every as u64,
                 count: 0,
             };
-            writeln!(sink.out, "{CSV_HEADER}")?;
+            writeln!(sink.out, "{CSV_HEADER}").map_err(|e| sink.named(e))?;
             csv = Some(sink);
         }
         (Some(p), Some("mcap")) => {
@@ -357,7 +368,7 @@ pub fn simulate(
     })?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(mut c) = csv {
-        c.out.flush()?;
+        c.out.flush().map_err(|e| c.named(e))?;
     }
     drop(mcap);
     if let Some(r) = recorder {

@@ -153,6 +153,9 @@ pub struct LaunchConfig {
     pub record: RecordParams,
 }
 
+/// Most string elements a config may ask for (the default is 20; the paper's runs use 10).
+pub const MAX_STRING_ELEMENTS: usize = 1000;
+
 /// A launch config and where it came from.
 #[derive(Debug, Clone)]
 pub struct Loaded {
@@ -293,6 +296,16 @@ impl LaunchConfig {
                     reason: "must be > 0 s".into(),
                 });
             }
+        }
+        // Bounded before anything is built: each element adds coordinates to the solver's
+        // band matrix, and 1e9 of them allocated until the machine ran out of memory.
+        let elements = self.flight.string.elements;
+        if elements > MAX_STRING_ELEMENTS {
+            return Err(ConfigError::Invalid {
+                key: "flight.string.elements".into(),
+                value: elements.to_string(),
+                reason: format!("must be at most {MAX_STRING_ELEMENTS}"),
+            });
         }
         let f = self.record.flush_interval_s;
         if !(0.05..=1.0).contains(&f) {

@@ -102,10 +102,26 @@ pub fn frame_bits(frame: &[u8], preamble_bits: usize) -> Vec<u8> {
     bits
 }
 
-/// WAV bytes (FM-discriminator audio) → the on-air frames the FSK demodulator finds in it.
+/// Lowest WAV sample rate the demodulator takes: two samples per 4800-baud symbol.
+pub const MIN_WAV_RATE_HZ: u32 = 9600;
+
+/// WAV bytes (FM-discriminator audio) → the on-air frames the FSK demodulator finds in it. A
+/// file cut short is decoded up to the cut, with a warning that says so; a sample rate below
+/// [`MIN_WAV_RATE_HZ`] is an error that names it.
 pub fn wav_to_on_air_frames(wav: &[u8]) -> Result<Vec<Vec<u8>>, InputError> {
-    let (samples, rate) = super::fsk::read_wav(std::io::Cursor::new(wav))
+    let (samples, rate, cut) = super::fsk::read_wav_partial(std::io::Cursor::new(wav))
         .map_err(|e| InputError::Wav(e.to_string()))?;
+    if rate < MIN_WAV_RATE_HZ {
+        return Err(InputError::Wav(format!(
+            "sample rate {rate} Hz is too low: the 4800-baud demodulator needs at least {MIN_WAV_RATE_HZ} Hz (48000 Hz as `frames --format wav` writes)"
+        )));
+    }
+    if let Some(e) = cut {
+        tracing::warn!(
+            "wav: the file is cut short or damaged after {:.2} s of audio ({e}); decoding what is there",
+            samples.len() as f64 / f64::from(rate)
+        );
+    }
     Ok(super::fsk::demodulate(&samples, rate)
         .into_iter()
         .map(|f| f.bytes)
@@ -302,7 +318,12 @@ mod tests {
     #[test]
     fn rawhex_of_non_utf8_or_multibyte_text_is_an_error_not_a_panic() {
         let mut d = Rs41Decoder::new();
-        for input in [&b"\xff\xfe\n"[..], "é0\n".as_bytes(), "0é\n".as_bytes(), "€€\n".as_bytes()] {
+        for input in [
+            &b"\xff\xfe\n"[..],
+            "é0\n".as_bytes(),
+            "0é\n".as_bytes(),
+            "€€\n".as_bytes(),
+        ] {
             for format in [InputFormat::Rawhex, InputFormat::Xorhex] {
                 let e = decode_input(input, format, &mut d).unwrap_err();
                 assert!(matches!(e, InputError::Hex { line: 1, .. }), "{e}");

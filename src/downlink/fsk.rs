@@ -567,30 +567,54 @@ pub fn wav_bytes(samples: &[i16], sample_rate_hz: u32) -> Result<Vec<u8>, FskErr
 /// Reads a WAV file's first channel as 16-bit samples (other integer widths are rescaled,
 /// 32-bit float is scaled from ±1), with its sample rate.
 pub fn read_wav<R: Read>(reader: R) -> Result<(Vec<i16>, u32), FskError> {
+    let (samples, rate, cut) = read_wav_partial(reader)?;
+    match cut {
+        Some(e) => Err(FskError::Wav(e)),
+        None => Ok((samples, rate)),
+    }
+}
+
+/// As [`read_wav`], but a file cut short (or damaged) after its header yields the samples
+/// before the damage, with the error that stopped the reading.
+pub fn read_wav_partial<R: Read>(
+    reader: R,
+) -> Result<(Vec<i16>, u32, Option<hound::Error>), FskError> {
     let mut r = hound::WavReader::new(reader)?;
     let spec = r.spec();
     let channels = spec.channels.max(1) as usize;
-    let samples: Vec<i16> = match (spec.sample_format, spec.bits_per_sample) {
+    let mut samples = Vec::new();
+    let mut cut = None;
+    match (spec.sample_format, spec.bits_per_sample) {
         (hound::SampleFormat::Int, bits @ 1..=32) => {
             let shift = i32::from(bits) - 16;
-            r.samples::<i32>()
-                .step_by(channels)
-                .map(|s| {
-                    s.map(|v| {
+            for s in r.samples::<i32>().step_by(channels) {
+                match s {
+                    Ok(v) => {
                         let v = if shift >= 0 { v >> shift } else { v << -shift };
-                        v.clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16
-                    })
-                })
-                .collect::<Result<_, _>>()?
+                        samples.push(v.clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16);
+                    }
+                    Err(e) => {
+                        cut = Some(e);
+                        break;
+                    }
+                }
+            }
         }
-        (hound::SampleFormat::Float, 32) => r
-            .samples::<f32>()
-            .step_by(channels)
-            .map(|s| s.map(|v| (f64::from(v) * 32767.0).round().clamp(-32768.0, 32767.0) as i16))
-            .collect::<Result<_, _>>()?,
+        (hound::SampleFormat::Float, 32) => {
+            for s in r.samples::<f32>().step_by(channels) {
+                match s {
+                    Ok(v) => samples
+                        .push((f64::from(v) * 32767.0).round().clamp(-32768.0, 32767.0) as i16),
+                    Err(e) => {
+                        cut = Some(e);
+                        break;
+                    }
+                }
+            }
+        }
         (format, bits) => return Err(FskError::UnsupportedWav { bits, format }),
-    };
-    Ok((samples, spec.sample_rate))
+    }
+    Ok((samples, spec.sample_rate, cut))
 }
 
 #[cfg(test)]

@@ -86,8 +86,8 @@ pub struct NodeSummary {
     pub winds_applied: u64,
     /// Wind inputs rejected (invalid or undecodable).
     pub winds_rejected: u64,
-    /// Wind inputs dropped: the queue to the flight was full, or they arrived after the
-    /// flight had stopped.
+    /// Wind inputs dropped: the queue to the flight was full, they arrived after the flight
+    /// had stopped, or a newer valid field arrived in the same tick.
     pub winds_dropped: u64,
     /// Why the run failed (a flight error with its time and cause, a panic), if it did; the
     /// recording was finished all the same.
@@ -125,6 +125,8 @@ struct Counters {
     winds_rejected: AtomicU64,
     /// Inputs still queued when the flight stopped.
     winds_left_over: AtomicU64,
+    /// Valid inputs replaced by a newer one in the same tick.
+    winds_superseded: AtomicU64,
     max_lag_us: AtomicU64,
     /// Simulation time reached, as `f64` bits (for events the publisher writes itself).
     sim_time_bits: AtomicU64,
@@ -132,6 +134,9 @@ struct Counters {
 
 /// How the flight thread ended.
 struct FlightEnd {
+    /// Simulation time the flight reached: its last tick (the solver's slab may end past
+    /// it; outputs stop at the tick), or burst.
+    sim_time_s: f64,
     reason: String,
     failure: Option<String>,
 }
@@ -236,6 +241,7 @@ pub async fn run(
                         })],
                     ));
                     FlightEnd {
+                        sim_time_s: t,
                         failure: Some(reason.clone()),
                         reason,
                     }
@@ -323,25 +329,25 @@ pub async fn run(
             ),
         }
     }
-    let (sim_time_s, end) = match joined {
-        Ok((twin, end)) => (twin.time_s(), end),
-        Err(_) => (
-            f64::from_bits(counters.sim_time_bits.load(Ordering::Relaxed)),
-            FlightEnd {
-                reason: "the flight thread panicked".into(),
-                failure: Some("the flight thread panicked".into()),
-            },
-        ),
+    let end = match joined {
+        Ok((_, end)) => end,
+        Err(_) => FlightEnd {
+            sim_time_s: f64::from_bits(counters.sim_time_bits.load(Ordering::Relaxed)),
+            reason: "the flight thread panicked".into(),
+            failure: Some("the flight thread panicked".into()),
+        },
     };
     Ok(NodeSummary {
         reason: end.reason,
         failure: end.failure,
-        sim_time_s,
+        sim_time_s: end.sim_time_s,
         wall_time_s: started.elapsed().as_secs_f64(),
         frames,
         winds_applied: counters.winds_applied.load(Ordering::Relaxed),
         winds_rejected: counters.winds_rejected.load(Ordering::Relaxed),
-        winds_dropped: dropped_by_transports + counters.winds_left_over.load(Ordering::Relaxed),
+        winds_dropped: dropped_by_transports
+            + counters.winds_left_over.load(Ordering::Relaxed)
+            + counters.winds_superseded.load(Ordering::Relaxed),
         publish_failures: failures,
         recording,
         max_lag_s: counters.max_lag_us.load(Ordering::Relaxed) as f64 * 1e-6,
@@ -468,17 +474,20 @@ fn fly(
     let mut wind_log = WindLog::default();
     let horizon = options.duration_s.unwrap_or(f64::INFINITY);
     let mut k: u64 = 0;
+    let mut reached = twin.time_s();
     let outcome: Result<String, String> = loop {
         counters
             .sim_time_bits
-            .store(twin.time_s().to_bits(), Ordering::Relaxed);
+            .store(reached.to_bits(), Ordering::Relaxed);
         if shutdown.is_cancelled() {
             break Ok("signal".to_owned());
         }
         let mut batch = Vec::new();
+        let mut inputs = Vec::new();
         while let Ok(input) = wind_rx.try_recv() {
-            take_wind(twin, input, &mut batch, counters, &mut wind_log);
+            inputs.push(input);
         }
+        take_winds(twin, inputs, &mut batch, counters, &mut wind_log);
         k += 1;
         // The last tick lands on the horizon exactly, so a run of 30 s ends at 30 s.
         let t_next = (k as f64 * tick).min(horizon);
@@ -493,6 +502,7 @@ fn fly(
                 twin.time_s()
             ));
         }
+        reached = t_next;
         let deadline = pacer.deadline(t_next);
         if let Some(deadline) = deadline {
             // Sleep in short pieces so a signal is honoured within 50 ms.
@@ -535,9 +545,22 @@ fn fly(
         left_over += 1;
     }
     counters.winds_left_over.store(left_over, Ordering::Relaxed);
-    let t = twin.time_s();
+    let t = if twin.ended().is_some() {
+        twin.time_s()
+    } else {
+        reached
+    };
     counters.sim_time_bits.store(t.to_bits(), Ordering::Relaxed);
     let mut batch = Vec::new();
+    if left_over > 0 {
+        let reason =
+            format!("{left_over} wind inputs dropped: they arrived after the flight stopped");
+        tracing::warn!("{reason}");
+        batch.push(Item::Output(Output::Event {
+            t_s: t,
+            event: Event::WindRejected { reason },
+        }));
+    }
     let reason = match &outcome {
         Ok(reason) => {
             if twin.ended().is_none() {
@@ -552,10 +575,8 @@ fn fly(
             failure.clone()
         }
     };
-    let state = twin.state_now();
-    if state_is_finite(&state) {
-        batch.push(Item::Output(Output::State(Box::new(state))));
-    }
+    // The final state went out with the last tick (every tick emits one; burst emits its own),
+    // so the recording ends at the tick, not at the end of the solver's last slab.
     batch.push(Item::Output(Output::Event {
         t_s: t,
         event: Event::Shutdown {
@@ -565,18 +586,10 @@ fn fly(
     let _ = out.blocking_send((None, batch));
     tracing::info!("flight stopped at t = {t:.1} s: {reason}");
     FlightEnd {
+        sim_time_s: t,
         reason,
         failure: outcome.err(),
     }
-}
-
-/// Whether a state sample can be published (after a solver failure it might not be).
-fn state_is_finite(s: &crate::twin::StateSample) -> bool {
-    s.ball
-        .position_m
-        .iter()
-        .chain(&s.radio.position_m)
-        .all(|v| v.is_finite())
 }
 
 /// Rate-limited logging of wind inputs: a flood of fields, good or bad, gets a few lines a
@@ -608,51 +621,96 @@ impl WindLog {
     }
 }
 
-fn take_wind(
+/// The wind inputs that arrived during one tick: every one is validated (rejections counted,
+/// logged and recorded), and only the newest valid one is applied: the others would apply at
+/// the same simulation time and be replaced at once, so they are counted as superseded
+/// (dropped) instead. A flood therefore costs one application per tick, never the pace.
+fn take_winds(
     twin: &mut Twin,
-    input: WindInput,
+    inputs: Vec<WindInput>,
     batch: &mut Vec<Item>,
     counters: &Counters,
     log: &mut WindLog,
 ) {
     let t = twin.time_s();
-    let mut reject = |reason: String, field: Option<Box<WindField>>, batch: &mut Vec<Item>| {
-        counters.winds_rejected.fetch_add(1, Ordering::Relaxed);
-        if let Some(n) = log.rejected.allow(Instant::now()) {
-            tracing::warn!(
-                "rejected wind field from {} on {}: {reason}{}",
-                input.transport,
-                input.topic,
-                suppressed_note(n)
-            );
-        }
-        batch.push(Item::WindRejected { t_s: t, field });
+    let mut valid: Vec<WindInput> = Vec::new();
+    for input in inputs {
+        let (reason, field) = match &input.decoded {
+            Err(e) => (e.to_string(), None),
+            Ok(field) => match field.validate() {
+                Ok(()) => {
+                    valid.push(input);
+                    continue;
+                }
+                Err(e) => (e.to_string(), Some(Box::new(field.clone()))),
+            },
+        };
+        reject(&input, reason, field, t, batch, counters, log);
+    }
+    let Some(newest) = valid.pop() else {
+        return;
+    };
+    if !valid.is_empty() {
+        let n = valid.len() as u64;
+        counters.winds_superseded.fetch_add(n, Ordering::Relaxed);
         batch.push(Item::Output(Output::Event {
             t_s: t,
             event: Event::WindRejected {
-                reason: format!("{} via {}: {reason}", input.topic, input.transport),
+                reason: format!(
+                    "{n} wind inputs dropped: superseded by a newer field in the same tick"
+                ),
             },
         }));
-    };
-    match &input.decoded {
-        Err(e) => reject(e.to_string(), None, batch),
-        Ok(field) => match twin.apply_wind(field) {
-            Ok(t_applied) => {
-                counters.winds_applied.fetch_add(1, Ordering::Relaxed);
-                if let Some(n) = log.applied.allow(Instant::now()) {
-                    tracing::info!(
-                        "wind field from {} applied from t = {t_applied:.2} s ({} levels){}",
-                        input.transport,
-                        field.altitude_m.len(),
-                        suppressed_note(n)
-                    );
-                }
-                batch.push(Item::WindAccepted {
-                    t_s: t_applied,
-                    field: Box::new(field.clone()),
-                });
-            }
-            Err(e) => reject(e.to_string(), Some(Box::new(field.clone())), batch),
-        },
     }
+    let Ok(field) = &newest.decoded else {
+        return;
+    };
+    match twin.apply_wind(field) {
+        Ok(t_applied) => {
+            counters.winds_applied.fetch_add(1, Ordering::Relaxed);
+            if let Some(n) = log.applied.allow(Instant::now()) {
+                tracing::info!(
+                    "wind field from {} applied from t = {t_applied:.2} s ({} levels){}",
+                    newest.transport,
+                    field.altitude_m.len(),
+                    suppressed_note(n)
+                );
+            }
+            batch.push(Item::WindAccepted {
+                t_s: t_applied,
+                field: Box::new(field.clone()),
+            });
+        }
+        Err(e) => {
+            let field = Some(Box::new(field.clone()));
+            reject(&newest, e.to_string(), field, t, batch, counters, log);
+        }
+    }
+}
+
+fn reject(
+    input: &WindInput,
+    reason: String,
+    field: Option<Box<WindField>>,
+    t: f64,
+    batch: &mut Vec<Item>,
+    counters: &Counters,
+    log: &mut WindLog,
+) {
+    counters.winds_rejected.fetch_add(1, Ordering::Relaxed);
+    if let Some(n) = log.rejected.allow(Instant::now()) {
+        tracing::warn!(
+            "rejected wind field from {} on {}: {reason}{}",
+            input.transport,
+            input.topic,
+            suppressed_note(n)
+        );
+    }
+    batch.push(Item::WindRejected { t_s: t, field });
+    batch.push(Item::Output(Output::Event {
+        t_s: t,
+        event: Event::WindRejected {
+            reason: format!("{} via {}: {reason}", input.topic, input.transport),
+        },
+    }));
 }

@@ -447,22 +447,61 @@ impl Recording {
 /// The record at `at`: opcode, body, and the offset after it; `None` when it is cut off.
 /// Largest uncompressed chunk the reader accepts: a damaged size field must not make it
 /// allocate without bound (the twin's chunks hold half a second of a flight, well under this).
-pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+pub const MAX_CHUNK_BYTES: u64 = 64 << 20;
 
-/// The records of a chunk, decompressed with its CRC checked.
-fn chunk_records<'a>(
+/// The records of a chunk, decompressed and CRC-checked here, with every length bounded by
+/// the bytes actually there: the mcap crate's chunk reader trusts record lengths inside a
+/// chunk and reserved 4e18 bytes for a damaged one (found by `tests/fuzz.rs`).
+fn chunk_records(
     header: mcap::records::ChunkHeader,
-    data: &'a [u8],
-) -> Result<Vec<Record<'a>>, String> {
+    data: &[u8],
+) -> Result<Vec<Record<'static>>, String> {
+    use std::io::Read;
     if header.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(format!(
             "uncompressed size {} bytes exceeds the bound of {MAX_CHUNK_BYTES}",
             header.uncompressed_size
         ));
     }
-    mcap::read::ChunkReader::new(header, data)
-        .and_then(|r| r.collect::<Result<Vec<_>, _>>())
-        .map_err(|e| e.to_string())
+    let raw: Vec<u8> = match header.compression.as_str() {
+        "" => data.to_vec(),
+        "zstd" => {
+            let mut out = Vec::new();
+            zstd::stream::read::Decoder::new(data)
+                .map_err(|e| format!("zstd: {e}"))?
+                .take(header.uncompressed_size + 1)
+                .read_to_end(&mut out)
+                .map_err(|e| format!("zstd: {e}"))?;
+            out
+        }
+        other => return Err(format!("unsupported compression `{other}`")),
+    };
+    if raw.len() as u64 != header.uncompressed_size {
+        return Err(format!(
+            "decompressed to {} bytes, the header says {}",
+            raw.len(),
+            header.uncompressed_size
+        ));
+    }
+    if header.uncompressed_crc != 0 {
+        let calculated = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&raw);
+        if calculated != header.uncompressed_crc {
+            return Err(format!(
+                "Chunk CRC failed (expected {:08X}, got {calculated:08X})",
+                header.uncompressed_crc
+            ));
+        }
+    }
+    let mut records = Vec::new();
+    let mut at = 0;
+    while at < raw.len() {
+        let (op, body, next) = frame(&raw, at)
+            .ok_or_else(|| format!("a record at byte {at} of the chunk runs past its end"))?;
+        let record = mcap::read::parse_record(op, body).map_err(|e| e.to_string())?;
+        records.push(record.into_owned());
+        at = next;
+    }
+    Ok(records)
 }
 
 /// The first offset from `from` on where a chunk reads whole with its CRC, or the data-end

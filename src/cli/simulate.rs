@@ -26,6 +26,10 @@ pub struct SimulateArgs {
     /// applied at the simulation times they were applied then (reproduces its state bit for bit).
     #[arg(long, value_name = "FILE.mcap")]
     pub wind_from: Option<PathBuf>,
+    /// Re-fly a --wind-from recording even if damaged parts of it were skipped (the wind
+    /// inputs in those parts are missing, so the flight will differ).
+    #[arg(long, requires = "wind_from")]
+    pub accept_damaged: bool,
     /// Stop after this many seconds of simulated time (default: fly to the landing and the
     /// transmission after it).
     #[arg(long, value_name = "S")]
@@ -120,6 +124,7 @@ pub fn now_unix_s() -> f64 {
 
 struct CsvSink {
     out: std::io::BufWriter<std::fs::File>,
+    path: PathBuf,
     every: u64,
     count: u64,
 }
@@ -127,7 +132,16 @@ struct CsvSink {
 const CSV_HEADER: &str = "t_s,ball_x_m,ball_y_m,ball_z_m,ball_vx_mps,ball_vy_mps,ball_vz_mps,radio_x_m,radio_y_m,radio_z_m,radio_vx_mps,radio_vy_mps,radio_vz_mps,radio_ax_mps2,radio_ay_mps2,radio_az_mps2,radio_fx_mps2,radio_fy_mps2,radio_fz_mps2,string_length_m,tension_top_n,tension_bottom_n,air_density_kgpm3,balloon_diameter_m";
 
 impl CsvSink {
+    /// A write error that names the file (a full disk says which file it filled).
+    fn named(&self, e: std::io::Error) -> std::io::Error {
+        std::io::Error::new(e.kind(), format!("writing {}: {e}", self.path.display()))
+    }
+
     fn row(&mut self, s: &StateSample) -> std::io::Result<()> {
+        self.write_row(s).map_err(|e| self.named(e))
+    }
+
+    fn write_row(&mut self, s: &StateSample) -> std::io::Result<()> {
         self.count += 1;
         if (self.count - 1) % self.every != 0 {
             return Ok(());
@@ -317,10 +331,11 @@ pub fn simulate(
                 .with_context(|| format!("cannot create {}", p.display()))?;
             let mut sink = CsvSink {
                 out: std::io::BufWriter::new(f),
+                path: p.to_owned(),
                 every: every as u64,
                 count: 0,
             };
-            writeln!(sink.out, "{CSV_HEADER}")?;
+            writeln!(sink.out, "{CSV_HEADER}").map_err(|e| sink.named(e))?;
             csv = Some(sink);
         }
         (Some(p), Some("mcap")) => {
@@ -362,7 +377,7 @@ pub fn simulate(
     })?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(mut c) = csv {
-        c.out.flush()?;
+        c.out.flush().map_err(|e| c.named(e))?;
     }
     drop(mcap);
     if let Some(r) = recorder {
@@ -438,7 +453,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
     }
     let (loaded, replayed) = match (&args.wind_from, &args.config) {
         (Some(rec), _) => {
-            let (loaded, replayed) = load_recorded(rec, &args.set)?;
+            let (loaded, replayed) = load_recorded(rec, &args.set, args.accept_damaged)?;
             (loaded, Some(replayed))
         }
         (None, Some(path)) => (config::load(path, &args.set)?, None),
@@ -524,9 +539,29 @@ pub struct Replayed {
     pub winds: Vec<(f64, crate::msg::WindField)>,
 }
 
-/// The config as run, seed, launch time and accepted winds of a recording.
-pub fn load_recorded(path: &Path, overrides: &[String]) -> anyhow::Result<(Loaded, Replayed)> {
+/// The config as run, seed, launch time and accepted winds of a recording. A damaged
+/// recording (parts skipped) is refused unless `accept_damaged`; then it is re-flown with a
+/// warning.
+pub fn load_recorded(
+    path: &Path,
+    overrides: &[String],
+    accept_damaged: bool,
+) -> anyhow::Result<(Loaded, Replayed)> {
     let rec = crate::record::Recording::open(path)?;
+    if rec.recovery.damaged() {
+        if !accept_damaged {
+            bail!(
+                "{} is damaged: {}; wind inputs in the skipped parts are missing, so the re-flown flight would differ (pass --accept-damaged to re-fly it anyway)",
+                path.display(),
+                rec.recovery
+            );
+        }
+        tracing::warn!(
+            "{} is damaged: {}; re-flying what was read",
+            path.display(),
+            rec.recovery
+        );
+    }
     let meta = rec.sondetwin_metadata().with_context(|| {
         format!(
             "{}: no `sondetwin` metadata (not a sondetwin recording?)",

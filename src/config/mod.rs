@@ -116,8 +116,8 @@ pub struct RecordParams {
     pub enabled: bool,
     /// Folder of `<serial>-<launch time>.mcap` files (default: `runs`); `--record FILE` wins.
     pub dir: String,
-    /// Wall-clock seconds between flushes, which bound what a crash can lose (default: `5.0`,
-    /// at most `10`).
+    /// Wall-clock seconds between flushes, which bound what a crash can lose (default: `0.5`,
+    /// at most `1`).
     pub flush_interval_s: f64,
 }
 
@@ -126,7 +126,7 @@ impl Default for RecordParams {
         Self {
             enabled: true,
             dir: "runs".into(),
-            flush_interval_s: 5.0,
+            flush_interval_s: 0.5,
         }
     }
 }
@@ -154,6 +154,9 @@ pub struct LaunchConfig {
     /// MCAP recording.
     pub record: RecordParams,
 }
+
+/// Most string elements a config may ask for (the default is 20; the paper's runs use 10).
+pub const MAX_STRING_ELEMENTS: usize = 1000;
 
 /// A launch config and where it came from.
 #[derive(Debug, Clone)]
@@ -296,12 +299,23 @@ impl LaunchConfig {
                 });
             }
         }
+        // Bounded before anything is built: each element adds coordinates to the solver's
+        // band matrix, and 1e9 of them allocated until the machine ran out of memory.
+        let elements = self.flight.string.elements;
+        if elements > MAX_STRING_ELEMENTS {
+            return Err(ConfigError::Invalid {
+                key: "flight.string.elements".into(),
+                value: elements.to_string(),
+                reason: format!("must be at most {MAX_STRING_ELEMENTS}"),
+            });
+        }
         let f = self.record.flush_interval_s;
-        if !(f.is_finite() && f > 0.0 && f <= 10.0) {
+        if !(0.05..=1.0).contains(&f) {
             return Err(ConfigError::Invalid {
                 key: "record.flush_interval_s".into(),
                 value: f.to_string(),
-                reason: "must be within (0, 10] s so a crash loses at most 10 s".into(),
+                reason: "must be within [0.05, 1] s so a crash loses at most 1 s of wall time"
+                    .into(),
             });
         }
         Ok(())

@@ -66,10 +66,17 @@ pub fn from_hex(s: &str) -> Result<Vec<u8>, String> {
     if s.len() % 2 != 0 {
         return Err(format!("odd number of hex digits ({})", s.len()));
     }
-    (0..s.len() / 2)
-        .map(|i| {
-            u8::from_str_radix(&s[2 * i..2 * i + 2], 16)
-                .map_err(|_| format!("not hex at character {}", 2 * i))
+    // By bytes, not by `str` slices: a multi-byte character would put a slice boundary
+    // inside it (and panic); every non-hex byte is an error naming its offset.
+    s.as_bytes()
+        .chunks(2)
+        .enumerate()
+        .map(|(i, pair)| {
+            let digit = |b: u8| (b as char).to_digit(16);
+            match (digit(pair[0]), digit(pair[1])) {
+                (Some(hi), Some(lo)) => Ok((hi * 16 + lo) as u8),
+                _ => Err(format!("not hex at character {}", 2 * i)),
+            }
         })
         .collect()
 }
@@ -95,10 +102,26 @@ pub fn frame_bits(frame: &[u8], preamble_bits: usize) -> Vec<u8> {
     bits
 }
 
-/// WAV bytes (FM-discriminator audio) → the on-air frames the FSK demodulator finds in it.
+/// Lowest WAV sample rate the demodulator takes: two samples per 4800-baud symbol.
+pub const MIN_WAV_RATE_HZ: u32 = 9600;
+
+/// WAV bytes (FM-discriminator audio) → the on-air frames the FSK demodulator finds in it. A
+/// file cut short is decoded up to the cut, with a warning that says so; a sample rate below
+/// [`MIN_WAV_RATE_HZ`] is an error that names it.
 pub fn wav_to_on_air_frames(wav: &[u8]) -> Result<Vec<Vec<u8>>, InputError> {
-    let (samples, rate) = super::fsk::read_wav(std::io::Cursor::new(wav))
+    let (samples, rate, cut) = super::fsk::read_wav_partial(std::io::Cursor::new(wav))
         .map_err(|e| InputError::Wav(e.to_string()))?;
+    if rate < MIN_WAV_RATE_HZ {
+        return Err(InputError::Wav(format!(
+            "sample rate {rate} Hz is too low: the 4800-baud demodulator needs at least {MIN_WAV_RATE_HZ} Hz (48000 Hz as `frames --format wav` writes)"
+        )));
+    }
+    if let Some(e) = cut {
+        tracing::warn!(
+            "wav: the file is cut short or damaged after {:.2} s of audio ({e}); decoding what is there",
+            samples.len() as f64 / f64::from(rate)
+        );
+    }
     Ok(super::fsk::demodulate(&samples, rate)
         .into_iter()
         .map(|f| f.bytes)
@@ -290,6 +313,22 @@ mod tests {
                 reason: "not hex at character 2".into()
             }
         );
+    }
+
+    #[test]
+    fn rawhex_of_non_utf8_or_multibyte_text_is_an_error_not_a_panic() {
+        let mut d = Rs41Decoder::new();
+        for input in [
+            &b"\xff\xfe\n"[..],
+            "é0\n".as_bytes(),
+            "0é\n".as_bytes(),
+            "€€\n".as_bytes(),
+        ] {
+            for format in [InputFormat::Rawhex, InputFormat::Xorhex] {
+                let e = decode_input(input, format, &mut d).unwrap_err();
+                assert!(matches!(e, InputError::Hex { line: 1, .. }), "{e}");
+            }
+        }
     }
 
     #[test]

@@ -16,7 +16,7 @@ radiosonde_twin:
         kind: default            # boundary layer + jet stream aloft
         gusts: {enabled: true, sigma_mps: 0.3}
     downlink:
-      serial: S2000001
+      serial: auto               # a fresh serial per run (seed + launch second); or e.g. S2000001
       tx_frequency_mhz: 402.5
     accel_flag: {limit: 2.0, unit: g, quantity: specific_force}
     outputs: {state_rate_hz: 10.0, accel_sample_rate_hz: 50.0}

@@ -8,6 +8,7 @@
 //!   Newton with an exact Jacobian, banded linear solve, step control, amplification analysis.
 //! - [`flight`]: the assembled ball–string–radio system and its step with a typed outcome.
 //! - [`downlink`]: pure RS41 frame encoder/decoder with its GPS and PTU sensor models.
+//! - [`link`]: pure radio link to ground stations: geometry, horizon, path loss, SNR, errors.
 //! - [`output`]: UDP senders of decoder JSON and PAYLOAD_SUMMARY for ground stations.
 //! - [`msg`]: pure ROS 2 message mirrors of `msg/`, CDR, REP-2016 type hashes, MCAP schemas.
 //! - [`transport`]: DDS (ros2-client) and Zenoh (rmw_zenoh format) behind one publishing trait.
@@ -17,6 +18,7 @@ pub mod cli;
 pub mod config;
 pub mod downlink;
 pub mod flight;
+pub mod link;
 pub mod msg;
 pub mod node;
 pub mod output;

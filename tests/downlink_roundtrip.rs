@@ -78,7 +78,8 @@ fn synthetic_ascent_decodes_to_the_simulated_state() {
         let d = decoder.decode_on_air(&frame.on_air()).unwrap();
         assert_eq!(d.rs_corrected, [0, 0]);
         let json = d.json.as_ref().expect("every frame prints");
-        assert_eq!(json.id, params.serial);
+        assert_eq!(json.id, frame.telemetry.serial);
+        assert!(sondetwin::downlink::params::serial_is_standard(&json.id));
         assert_eq!(json.frame as usize, k);
 
         // Time: exact to the millisecond, GPS = UTC + 18 s.
@@ -139,7 +140,7 @@ fn synthetic_ascent_decodes_to_the_simulated_state() {
             assert_eq!(tm.temperature_c, t);
         }
     }
-    let cal = decoder.calibration(&params.serial).unwrap();
+    let cal = decoder.calibration(&frames[0].1.telemetry.serial).unwrap();
     assert!(
         cal.complete_and_valid(),
         "the array arrived whole with a valid CRC"

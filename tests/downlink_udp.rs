@@ -33,6 +33,7 @@ fn feeds_arrive_on_loopback_within_limits_and_marked_dev() {
             enabled: true,
             address: summary_rx.local_addr().unwrap().to_string(),
         },
+        ..UdpOutputs::default()
     };
     let feeds = GroundStationFeeds::new(&outputs).unwrap();
     let site = Geodetic {
@@ -69,7 +70,7 @@ fn feeds_arrive_on_loopback_within_limits_and_marked_dev() {
         assert_eq!(d.iter().filter(|&&b| b == b'\n').count(), 1);
         let v: serde_json::Value = serde_json::from_slice(&d).unwrap();
         assert_eq!(v["type"], "RS41");
-        assert_eq!(v["id"], params.serial.as_str());
+        assert_eq!(v["id"], frame.telemetry.serial.as_str());
         assert_eq!(v["frame"], k);
         assert_eq!(v["dev"], true);
         assert_eq!(v["ref_datetime"], "GPS");
@@ -79,7 +80,7 @@ fn feeds_arrive_on_loopback_within_limits_and_marked_dev() {
         assert!(s.len() <= MAX_DATAGRAM_LEN && s.ends_with(b"\n"));
         let p: serde_json::Value = serde_json::from_slice(&s).unwrap();
         assert_eq!(p["type"], "PAYLOAD_SUMMARY");
-        assert_eq!(p["callsign"], params.serial.as_str());
+        assert_eq!(p["callsign"], frame.telemetry.serial.as_str());
         assert_eq!(p["frame"], k);
         assert_eq!(p["dev"], true);
         assert!((p["speed"].as_f64().unwrap() - 5.0 * 3.6).abs() < 0.05);
@@ -97,7 +98,8 @@ fn feeds_arrive_on_loopback_within_limits_and_marked_dev() {
         );
         if k > 0 {
             assert_eq!(p["freq"], "402.5000 MHz");
-            assert_eq!(p["model"], if k >= 34 { "RS41-SGP" } else { "RS41" });
+            assert_eq!(p["model"], "RS41");
+            assert_eq!(p["subtype"], if k >= 34 { "RS41-SGP" } else { "RS41" });
         }
         for key in [
             "latitude",

@@ -105,7 +105,22 @@ fn real_frames_decode_to_the_reference_decoder_output() {
             assert!(got.crc_failed.is_empty());
             let got = serde_json::to_value(got.json.expect("json")).unwrap();
             let (got, want) = (got.as_object().unwrap(), want.as_object().unwrap());
-            let mut got_keys: Vec<_> = got.keys().collect();
+            // The reference decoder built for a station stamps `version` and, tuned to a
+            // frequency, `freq`; this one always stamps `version` and `dev`.
+            assert_eq!(
+                got["version"],
+                sondetwin::downlink::decoder::DECODER_VERSION
+            );
+            assert_eq!(got["dev"], true);
+            assert_eq!(
+                got.get("freq"),
+                got.get("tx_frequency"),
+                "freq is the sonde's own"
+            );
+            let mut got_keys: Vec<_> = got
+                .keys()
+                .filter(|k| !["version", "dev", "freq"].contains(&k.as_str()))
+                .collect();
             let mut want_keys: Vec<_> = want.keys().collect();
             got_keys.sort();
             want_keys.sort();

@@ -6,6 +6,7 @@ mod downlink_udp;
 mod downlink_vectors;
 mod flight_validation;
 mod fsk;
+mod ground_station;
 mod interop_dds;
 mod interop_hashes;
 mod interop_peers;

@@ -17,6 +17,10 @@ pub struct DecodeArgs {
     /// What the file holds.
     #[arg(long, value_enum)]
     pub format: FrameFormat,
+    /// The frequency the frames were received on, MHz: printed as `freq` until the sonde's
+    /// own frequency arrives in its calibration data.
+    #[arg(long, value_name = "MHZ")]
+    pub freq: Option<f64>,
     /// The file (`-` for standard input).
     pub file: PathBuf,
 }
@@ -44,6 +48,13 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<ExitCode> {
         std::fs::read(&args.file).with_context(|| format!("cannot read {}", args.file.display()))?
     };
     let mut decoder = Rs41Decoder::new();
+    if let Some(mhz) = args.freq {
+        anyhow::ensure!(
+            (1.0..=6000.0).contains(&mhz),
+            "--freq {mhz}: expected a frequency in MHz (e.g. 402.5)"
+        );
+        decoder = decoder.with_frequency_khz((mhz * 1000.0).round() as u32);
+    }
     let outcomes = decode_input(&input, args.format.into(), &mut decoder).with_context(|| {
         format!(
             "{}: cannot read it as --format {}",

@@ -9,19 +9,32 @@ use clap::Args;
 
 use super::FrameFormat;
 use crate::config;
-use crate::downlink::formats::{PREAMBLE_BITS, frame_bits, rawhex_line, xorhex_line};
+use crate::downlink::formats::{BitEncoding, frame_second_bits, rawhex_line, xorhex_line};
 use crate::downlink::fsk::{FskParams, modulate, write_wav};
 use crate::twin::Output;
+
+/// `--bit-encoding` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BitEncodingArg {
+    /// 0x00 and 0x01.
+    Bytes,
+    /// ASCII `0` and `1`.
+    Ascii,
+}
 
 /// Arguments of `sondetwin frames`.
 #[derive(Debug, Args)]
 pub struct FramesArgs {
     /// Launch config, e.g. launch-config/default.yaml.
     pub config: PathBuf,
-    /// Output form: `rawhex` (descrambled hex lines), `xorhex` (on-air hex lines), `bits` (one
-    /// on-air bit per byte, with preamble), `wav` (48 kHz discriminator audio).
+    /// Output form: `rawhex` (descrambled hex lines), `xorhex` (on-air hex lines), `bits`
+    /// (on-air bits, one per byte, 4800 per frame: 320 alternating preamble bits, the frame,
+    /// alternating idle bits up to the next second), `wav` (48 kHz discriminator audio).
     #[arg(long, value_enum)]
     pub format: FrameFormat,
+    /// How `bits` writes each bit: `bytes` (0x00/0x01) or `ascii` (`0`/`1`).
+    #[arg(long, value_enum, default_value = "bytes", value_name = "bytes|ascii")]
+    pub bit_encoding: BitEncodingArg,
     /// The file to write.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -77,9 +90,15 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
         FrameFormat::Xorhex => frames
             .iter()
             .try_for_each(|f| writeln!(w, "{}", xorhex_line(f)))?,
-        FrameFormat::Bits => frames
-            .iter()
-            .try_for_each(|f| w.write_all(&frame_bits(f, PREAMBLE_BITS)))?,
+        FrameFormat::Bits => {
+            let encoding = match args.bit_encoding {
+                BitEncodingArg::Bytes => BitEncoding::Bytes,
+                BitEncodingArg::Ascii => BitEncoding::Ascii,
+            };
+            frames
+                .iter()
+                .try_for_each(|f| w.write_all(&frame_second_bits(f, encoding)))?
+        }
         FrameFormat::Wav => {
             let params = FskParams {
                 noise_rms: args.noise,

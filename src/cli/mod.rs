@@ -57,7 +57,8 @@ pub enum FrameFormat {
     Rawhex,
     /// One on-air (scrambled) frame per line, as hex.
     Xorhex,
-    /// One on-air bit per byte (ASCII `0`/`1`).
+    /// On-air bits, one per byte, 4800 per frame (one second of air time): bytes 0x00/0x01,
+    /// or ASCII `0`/`1` with `--bit-encoding ascii`.
     Bits,
     /// 48 kHz mono audio of the 4800-baud 2-FSK signal, as an FM discriminator outputs it.
     Wav,

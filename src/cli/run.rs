@@ -113,7 +113,8 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
         Some(args.record.clone().unwrap_or_else(|| {
             let launch = chrono::DateTime::from_timestamp_nanos(twin.setup().launch_utc_ns)
                 .format("%Y%m%dT%H%M%SZ");
-            PathBuf::from(&c.record.dir).join(format!("{}-{launch}.mcap", c.downlink.serial))
+            PathBuf::from(&c.record.dir)
+                .join(format!("{}-{launch}.mcap", twin.setup().downlink.serial))
         }))
     };
     let dds = (c.transports.dds.enabled && !args.no_dds)

@@ -151,6 +151,8 @@ pub struct LaunchConfig {
     pub transports: TransportParams,
     /// MCAP recording.
     pub record: RecordParams,
+    /// Ground stations and the radio link to them (default: none).
+    pub link: crate::link::LinkParams,
 }
 
 /// A launch config and where it came from.
@@ -238,6 +240,11 @@ impl LaunchConfig {
     /// Checks what serde cannot: ranges and cross-field rules. Errors name the key.
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.launch.validate()?;
+        self.link.validate().map_err(|e| ConfigError::Invalid {
+            key: format!("link.{}", e.key),
+            value: e.value.to_string(),
+            reason: e.rule.into(),
+        })?;
         self.downlink.validate().map_err(|e| ConfigError::Invalid {
             key: "downlink".into(),
             value: String::new(),

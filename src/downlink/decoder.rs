@@ -244,8 +244,16 @@ pub struct DecoderJson {
     /// Pressure, hPa, 2 decimals.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pressure: Option<f64>,
+    /// XDATA text (several blocks joined by `#`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aux: Option<String>,
     /// Variant once known (`RS41-SGP`), else `RS41`.
     pub subtype: String,
+    /// Receive frequency, kHz: the sonde's own (calibration fragment 0) once known, else the
+    /// frequency the decoder was tuned to ([`Rs41Decoder::with_frequency_khz`]), as the
+    /// reference decoder prints it when given one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub freq: Option<u32>,
     /// Mainboard.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rs41_mainboard: Option<String>,
@@ -255,20 +263,22 @@ pub struct DecoderJson {
     /// TX frequency, kHz.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tx_frequency: Option<u32>,
-    /// XDATA text (several blocks joined by `#`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub aux: Option<String>,
     /// Always `GPS`: the datetime is GPS time, not UTC.
     pub ref_datetime: String,
     /// Always `GPS`: the altitude is ellipsoidal.
     pub ref_position: String,
-    /// Software version of whoever produced the object.
+    /// Software version of whoever produced the object (the station requires the key; this
+    /// decoder always writes [`DECODER_VERSION`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub version: Option<String>,
-    /// Marks simulated frames so the public database checks but never stores them.
+    /// Marks simulated frames so the public database checks but never stores them; this
+    /// decoder always writes `true`, since what it decodes is usually the twin's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dev: Option<bool>,
 }
+
+/// The `version` every decoder JSON object of this decoder carries.
+pub const DECODER_VERSION: &str = concat!("sondetwin ", env!("CARGO_PKG_VERSION"));
 
 /// Rounds to `decimals` places, as `printf("%.*f")` would print it.
 pub fn round_to(x: f64, decimals: i32) -> f64 {
@@ -320,12 +330,20 @@ pub struct DecodedFrame {
 #[derive(Debug, Clone, Default)]
 pub struct Rs41Decoder {
     calibrations: BTreeMap<String, CalibrationState>,
+    tuned_khz: Option<u32>,
 }
 
 impl Rs41Decoder {
     /// A decoder that has seen nothing.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A decoder that knows the frequency it listens on, kHz: the JSON's `freq` carries it
+    /// until the sonde's own frequency arrives in calibration fragment 0.
+    pub fn with_frequency_khz(mut self, khz: u32) -> Self {
+        self.tuned_khz = Some(khz);
+        self
     }
 
     /// The calibration known for a serial.
@@ -425,12 +443,20 @@ impl Rs41Decoder {
                 pressure_hpa,
             };
         }
-        out.json = decoder_json(&status, &out, cal);
+        out.json = decoder_json(&status, &out, cal, self.tuned_khz);
         Ok(out)
     }
 }
 
-fn decoder_json(status: &Status, f: &DecodedFrame, cal: &CalibrationState) -> Option<DecoderJson> {
+/// The one place decoder JSON is built: `decode`, the live UDP feed and `replay` all take
+/// it from here, so every path carries the same keys (the reference decoder's, in its order,
+/// plus `version` and `dev`).
+fn decoder_json(
+    status: &Status,
+    f: &DecodedFrame,
+    cal: &CalibrationState,
+    tuned_khz: Option<u32>,
+) -> Option<DecoderJson> {
     let info = f.gps_info?;
     let pos = f.gps_pos?;
     let (g, v) = pos.geodetic();
@@ -455,15 +481,16 @@ fn decoder_json(status: &Status, f: &DecodedFrame, cal: &CalibrationState) -> Op
         temp: f.ptu.temperature_c.map(|t| round_to(t, 1)),
         humidity: f.ptu.humidity_pct.map(|h| round_to(h, 1)),
         pressure: f.ptu.pressure_hpa.map(|p| round_to(p, 2)),
+        aux: (!f.xdata.is_empty()).then(|| f.xdata.join("#")),
         subtype: cal.variant().unwrap_or_else(|| "RS41".into()),
+        freq: cal.tx_frequency_khz().or(tuned_khz),
         rs41_mainboard: cal.mainboard(),
         rs41_mainboard_fw: cal.firmware(),
         tx_frequency: cal.tx_frequency_khz(),
-        aux: (!f.xdata.is_empty()).then(|| f.xdata.join("#")),
         ref_datetime: "GPS".into(),
         ref_position: "GPS".into(),
-        version: None,
-        dev: None,
+        version: Some(DECODER_VERSION.into()),
+        dev: Some(true),
     })
 }
 

@@ -129,13 +129,15 @@ pub struct Rs41Encoder {
 
 impl Rs41Encoder {
     /// A sonde at `site` (WGS84, ellipsoidal altitude) whose noise is seeded by
-    /// `params.seed`, or by `launch_seed` when that is unset.
+    /// `params.seed`, or by `launch_seed` when that is unset. A serial still `auto` here is
+    /// resolved from the seed alone (the twin resolves it with the launch time first).
     pub fn new(
-        params: DownlinkParams,
+        mut params: DownlinkParams,
         site: Geodetic,
         launch_seed: u64,
     ) -> Result<Self, ParamsError> {
         params.validate()?;
+        params.serial = super::params::resolve_serial(&params.serial, launch_seed, 0);
         let calibration = CalibrationArray::simulator(&SondeIdentity {
             serial: params.serial.clone(),
             tx_frequency_mhz: params.tx_frequency_mhz,
@@ -159,6 +161,11 @@ impl Rs41Encoder {
             rng: ChaCha8Rng::seed_from_u64(seed),
             params,
         })
+    }
+
+    /// The serial the sonde sends (`auto` resolved).
+    pub fn serial(&self) -> &str {
+        &self.params.serial
     }
 
     /// The configuration.

@@ -12,6 +12,8 @@ use super::scramble;
 
 /// Alternating bits sent before each frame's header in the `bits` form.
 pub const PREAMBLE_BITS: usize = 320;
+/// Bits per frame slot on air: one frame per second at 4800 bit/s.
+pub const BITS_PER_SECOND: usize = 4800;
 /// Header bits that may be wrong when syncing on the bit stream.
 pub const MAX_SYNC_BIT_ERRORS: u32 = 4;
 
@@ -91,6 +93,30 @@ pub fn frame_bits(frame: &[u8], preamble_bits: usize) -> Vec<u8> {
     bits.extend((0..preamble_bits).map(|k| (k % 2) as u8));
     for b in scramble::scrambled(frame) {
         bits.extend((0..8).map(|k| (b >> k) & 1));
+    }
+    bits
+}
+
+/// How the `bits` form writes each bit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BitEncoding {
+    /// One byte per bit, 0x00 or 0x01 (the default).
+    #[default]
+    Bytes,
+    /// One ASCII character per bit, `0` or `1`.
+    Ascii,
+}
+
+/// One second of air time of a frame in the `bits` form: [`PREAMBLE_BITS`] alternating bits,
+/// the frame's on-air bits (LSB of each byte first), then alternating bits (the idle carrier
+/// as a discriminator slices it) up to [`BITS_PER_SECOND`], so consecutive headers are 4800
+/// bits apart as on air.
+pub fn frame_second_bits(frame: &[u8], encoding: BitEncoding) -> Vec<u8> {
+    let mut bits = frame_bits(frame, PREAMBLE_BITS);
+    let used = bits.len();
+    bits.extend((used..BITS_PER_SECOND.max(used)).map(|k| (k % 2) as u8));
+    if encoding == BitEncoding::Ascii {
+        bits.iter_mut().for_each(|b| *b += b'0');
     }
     bits
 }

@@ -32,9 +32,15 @@ pub enum ParamsError {
         value: f64,
         rule: &'static str,
     },
-    /// A UDP address that does not parse or is not loopback.
-    #[error("downlink.udp.{key}.address = {value:?}: must be a loopback socket address")]
+    /// A UDP address that does not parse.
+    #[error("downlink.udp.{key}.address = {value:?}: not an ip:port socket address")]
     Address { key: &'static str, value: String },
+    /// A UDP address that is not loopback while remote targets are not allowed.
+    #[error(
+        "downlink.udp.{key}.address = {value:?}: not a loopback address (set \
+         downlink.udp.allow_remote: true to feed a station on another computer)"
+    )]
+    NotLoopback { key: &'static str, value: String },
     /// The humidity profile is empty or not increasing in altitude.
     #[error("downlink.ptu.humidity_profile: {reason}")]
     HumidityProfile { reason: String },
@@ -105,28 +111,56 @@ impl Default for PtuParams {
     }
 }
 
-/// One UDP feed.
+/// One UDP feed. Either key may be left out (`--set downlink.udp.decoder_json.address=…`
+/// alone is enough): a feed is enabled by default and an empty address is the feed's
+/// standard one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UdpOutput {
-    /// Whether the feed is sent.
+    /// Whether the feed is sent (default `true`).
+    #[serde(default = "enabled_by_default")]
     pub enabled: bool,
-    /// Destination, a loopback `ip:port`.
+    /// Destination `ip:port`: loopback unless [`UdpOutputs::allow_remote`] (default: the
+    /// feed's standard address, `127.0.0.1:50000` or `127.0.0.1:55673`).
+    #[serde(default)]
     pub address: String,
 }
 
+fn enabled_by_default() -> bool {
+    true
+}
+
+/// The standard destination of a feed by its key.
+fn standard_address(key: &str) -> &'static str {
+    match key {
+        "payload_summary" => "127.0.0.1:55673",
+        _ => "127.0.0.1:50000",
+    }
+}
+
 impl UdpOutput {
-    /// The destination, checked to be loopback (nothing may leave the machine).
-    pub fn socket_addr(&self, key: &'static str) -> Result<SocketAddr, ParamsError> {
-        let err = || ParamsError::Address {
+    /// The destination, checked to be loopback unless `allow_remote`.
+    pub fn socket_addr(
+        &self,
+        key: &'static str,
+        allow_remote: bool,
+    ) -> Result<SocketAddr, ParamsError> {
+        let address = if self.address.is_empty() {
+            standard_address(key)
+        } else {
+            self.address.as_str()
+        };
+        let addr: SocketAddr = address.parse().map_err(|_| ParamsError::Address {
             key,
             value: self.address.clone(),
-        };
-        let addr: SocketAddr = self.address.parse().map_err(|_| err())?;
-        if addr.ip().is_loopback() {
+        })?;
+        if addr.ip().is_loopback() || allow_remote {
             Ok(addr)
         } else {
-            Err(err())
+            Err(ParamsError::NotLoopback {
+                key,
+                value: self.address.clone(),
+            })
         }
     }
 }
@@ -140,6 +174,12 @@ pub struct UdpOutputs {
     pub decoder_json: UdpOutput,
     /// PAYLOAD_SUMMARY JSON for chase-map software (default enabled, `127.0.0.1:55673`).
     pub payload_summary: UdpOutput,
+    /// Let the feeds go to addresses that are not loopback, e.g. a ground station on another
+    /// computer of the local network (default `false`: loopback only). The node warns at
+    /// start for every remote target; every object still carries `"dev": true`.
+    pub allow_remote: bool,
+    /// Station name the PAYLOAD_SUMMARY carries (default `sondetwin`).
+    pub station: String,
 }
 
 impl Default for UdpOutputs {
@@ -153,16 +193,39 @@ impl Default for UdpOutputs {
                 enabled: true,
                 address: "127.0.0.1:55673".into(),
             },
+            allow_remote: false,
+            station: "sondetwin".into(),
         }
     }
+}
+
+/// What clock the frames' GPS time follows when a run is paced faster than real time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameTime {
+    /// Launch time plus simulation time (the default): one GPS second per frame, so rates
+    /// from time stamps (climb from altitude, acceleration from velocity) are physical; at
+    /// speed N the frames run ahead of the wall clock by t·(1 − 1/N), past a station's 3 h
+    /// window after 3 h·N/(N − 1) of flight.
+    #[default]
+    Simulation,
+    /// Launch time plus simulation time divided by the speed: each frame carries the wall
+    /// clock at which the node sends it, so station clock checks and "newer than the last"
+    /// ordering hold at any speed; rates computed from time stamps come out N times too
+    /// high (the frame counter and the velocities in the frame stay physical). Runs at
+    /// `speed: max` keep simulation time (there is no wall clock to follow).
+    WallClock,
 }
 
 /// Configuration of the simulated RS41.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DownlinkParams {
-    /// Serial, 8 characters (default `"S2000001"`; must match `[C-Z]\d{7}` unless
-    /// `allow_nonstandard_serial`).
+    /// Serial, 8 characters (must match `[C-Z]\d{7}` unless `allow_nonstandard_serial`), or
+    /// `auto` (the default): a fresh serial per run, `T` and 7 digits derived from the run's
+    /// seed and launch second ([`resolve_serial`]), so a run with a pinned `launch.time`
+    /// repeats its serial and a `launch.time: now` run gets a new one (chase maps ignore a
+    /// sonde whose summaries are not newer than the last of the same callsign).
     pub serial: String,
     /// Send a serial that ground stations reject (default `false`).
     pub allow_nonstandard_serial: bool,
@@ -194,12 +257,14 @@ pub struct DownlinkParams {
     pub seed: Option<u64>,
     /// Ground-station feeds.
     pub udp: UdpOutputs,
+    /// Clock of the frames' GPS time in accelerated runs (default `simulation`).
+    pub frame_time: FrameTime,
 }
 
 impl Default for DownlinkParams {
     fn default() -> Self {
         DownlinkParams {
-            serial: "S2000001".into(),
+            serial: AUTO_SERIAL.into(),
             allow_nonstandard_serial: false,
             tx_frequency_mhz: 402.5,
             firmware: 20214,
@@ -214,8 +279,29 @@ impl Default for DownlinkParams {
             ptu: PtuParams::default(),
             seed: None,
             udp: UdpOutputs::default(),
+            frame_time: FrameTime::default(),
         }
     }
+}
+
+/// The `downlink.serial` value that asks for a fresh serial per run.
+pub const AUTO_SERIAL: &str = "auto";
+
+/// The serial a run sends: `serial` itself unless it is [`AUTO_SERIAL`], else `T` and seven
+/// digits from a hash (SplitMix64) of the seed and the launch second. Pure: the same seed and
+/// launch time give the same serial.
+pub fn resolve_serial(serial: &str, seed: u64, launch_utc_ns: i64) -> String {
+    if serial != AUTO_SERIAL {
+        return serial.to_owned();
+    }
+    let mix = |mut z: u64| {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    };
+    let launch_s = launch_utc_ns.div_euclid(1_000_000_000) as u64;
+    format!("T{:07}", mix(mix(seed) ^ launch_s) % 10_000_000)
 }
 
 /// Whether a serial is of the form ground stations and the public database accept.
@@ -227,12 +313,15 @@ pub fn serial_is_standard(serial: &str) -> bool {
 impl DownlinkParams {
     /// Checks every value; the error names the key and the value.
     pub fn validate(&self) -> Result<(), ParamsError> {
+        // `auto` is resolved per run, always to a standard serial.
         let s = &self.serial;
-        if s.len() != 8 || !s.bytes().all(|b| b.is_ascii_graphic()) {
-            return Err(ParamsError::SerialNotEightChars { value: s.clone() });
-        }
-        if !self.allow_nonstandard_serial && !serial_is_standard(s) {
-            return Err(ParamsError::SerialNotAccepted { value: s.clone() });
+        if s != AUTO_SERIAL {
+            if s.len() != 8 || !s.bytes().all(|b| b.is_ascii_graphic()) {
+                return Err(ParamsError::SerialNotEightChars { value: s.clone() });
+            }
+            if !self.allow_nonstandard_serial && !serial_is_standard(s) {
+                return Err(ParamsError::SerialNotAccepted { value: s.clone() });
+            }
         }
         if !(400.0..=406.0).contains(&self.tx_frequency_mhz) {
             return Err(ParamsError::Frequency {
@@ -335,8 +424,11 @@ impl DownlinkParams {
                 reason: format!("rh_pct {} at {} m outside 0..=100", p[1], p[0]),
             });
         }
-        self.udp.decoder_json.socket_addr("decoder_json")?;
-        self.udp.payload_summary.socket_addr("payload_summary")?;
+        let remote = self.udp.allow_remote;
+        self.udp.decoder_json.socket_addr("decoder_json", remote)?;
+        self.udp
+            .payload_summary
+            .socket_addr("payload_summary", remote)?;
         Ok(())
     }
 }
@@ -376,7 +468,25 @@ mod tests {
         let mut p = DownlinkParams::default();
         p.udp.payload_summary.address = "192.168.1.5:55673".into();
         let e = p.validate().unwrap_err();
-        assert!(e.to_string().contains("payload_summary"), "{e}");
+        assert!(
+            e.to_string().contains("payload_summary") && e.to_string().contains("allow_remote"),
+            "{e}"
+        );
+        p.udp.allow_remote = true;
+        p.validate().unwrap();
+        p.udp.decoder_json.address = "not-an-address".into();
+        assert!(matches!(p.validate(), Err(ParamsError::Address { .. })));
+    }
+
+    #[test]
+    fn auto_serials_are_standard_fresh_per_launch_second_and_repeatable() {
+        let launch = 1_800_000_000_000_000_000;
+        let a = resolve_serial(AUTO_SERIAL, 1, launch);
+        assert!(serial_is_standard(&a), "{a}");
+        assert_eq!(a, resolve_serial(AUTO_SERIAL, 1, launch + 999_999_999));
+        assert_ne!(a, resolve_serial(AUTO_SERIAL, 1, launch + 1_000_000_000));
+        assert_ne!(a, resolve_serial(AUTO_SERIAL, 2, launch));
+        assert_eq!(resolve_serial("S1234567", 1, launch), "S1234567");
     }
 
     #[test]

@@ -181,8 +181,31 @@ pub async fn run(
         }
         None => None,
     };
-    let feeds = GroundStationFeeds::new(&loaded.config.downlink.udp)?;
+    let tuned_khz = (loaded.config.downlink.tx_frequency_mhz * 1000.0).round() as u32;
+    let feeds = GroundStationFeeds::new(&loaded.config.downlink.udp)?.with_summary_context(
+        crate::output::udp::SummaryContext {
+            station: loaded.config.downlink.udp.station.clone(),
+            freq_khz: Some(tuned_khz),
+            snr_db: None,
+        },
+    );
 
+    match (loaded.config.downlink.frame_time, options.speed) {
+        (crate::downlink::params::FrameTime::WallClock, Speed::Factor(x)) => {
+            // Anchored where pacing starts (the flight thread starts right after), so a
+            // frame carries the wall clock at which it is sent, whatever launch.time says.
+            let now_ns = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as i64);
+            twin.set_frame_clock(now_ns - (twin.time_s() / x * 1e9).round() as i64, 1.0 / x);
+            tracing::info!("frame time follows the wall clock: {x}x faster than the flight");
+        }
+        (crate::downlink::params::FrameTime::WallClock, Speed::Max) => tracing::warn!(
+            "downlink.frame_time = wall_clock has no wall clock to follow at --speed max; \
+             frames carry simulation time"
+        ),
+        (crate::downlink::params::FrameTime::Simulation, _) => {}
+    }
     let launch_ns = twin.setup().launch_utc_ns;
     let counters = Arc::new(Counters::default());
     let (out_tx, mut out_rx) = mpsc::channel::<(Option<Instant>, Vec<Item>)>(OUTPUT_QUEUE_DEPTH);
@@ -208,7 +231,7 @@ pub async fn run(
         failures: 0,
         frames: 0,
     };
-    let mut decoder = Rs41Decoder::new();
+    let mut decoder = Rs41Decoder::new().with_frequency_khz(tuned_khz);
     let mut lateness_s = Vec::new();
     while let Some((deadline, batch)) = out_rx.recv().await {
         let had_frame = batch

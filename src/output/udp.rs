@@ -3,7 +3,7 @@
 //! Every object carries `"dev": true`, which makes the public database check a frame but never
 //! store it, should a ground station forward what the twin sends.
 
-use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
+use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr, UdpSocket};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -26,8 +26,11 @@ pub enum UdpError {
     #[error("{addr} is not a loopback address")]
     NotLoopback { addr: SocketAddr },
     /// Binding the sending socket failed.
-    #[error("binding a UDP socket on 127.0.0.1: {source}")]
-    Bind { source: std::io::Error },
+    #[error("binding a UDP socket on {bind}: {source}")]
+    Bind {
+        bind: SocketAddr,
+        source: std::io::Error,
+    },
     /// Sending failed.
     #[error("sending {len} bytes to {addr}: {source}")]
     Send {
@@ -40,13 +43,11 @@ pub enum UdpError {
     TooLarge { what: &'static str, len: usize },
 }
 
-/// The decoder JSON as the twin sends it: marked `dev`, stamped with the twin's version,
-/// newline-terminated. If it would exceed [`MAX_DATAGRAM_LEN`] the free-text `aux` field is
-/// dropped; a datagram is never cut inside the JSON.
+/// The decoder JSON as the twin sends it: the decoder's object unchanged (it already carries
+/// `version` and `dev`), newline-terminated. If it would exceed [`MAX_DATAGRAM_LEN`] the
+/// free-text `aux` field is dropped; a datagram is never cut inside the JSON.
 pub fn decoder_json_datagram(json: &DecoderJson) -> Result<Vec<u8>, UdpError> {
     let mut j = json.clone();
-    j.dev = Some(true);
-    j.version = Some(concat!("sondetwin ", env!("CARGO_PKG_VERSION")).to_string());
     let encode = |j: &DecoderJson| {
         let mut bytes = serde_json::to_vec(j).expect("decoder JSON serialises");
         bytes.push(b'\n');
@@ -66,12 +67,19 @@ pub fn decoder_json_datagram(json: &DecoderJson) -> Result<Vec<u8>, UdpError> {
     Ok(bytes)
 }
 
-/// The PAYLOAD_SUMMARY object chase-map software listens for.
+/// The PAYLOAD_SUMMARY object chase-map software listens for, with the fields, order and
+/// formats the ground station's own summary exporter sends: `model` is the sonde type
+/// (`RS41`) and `subtype` the variant, `freq` the receive frequency as `"402.5000 MHz"`,
+/// missing PTU values as the station's placeholders (temperature −273, humidity and pressure
+/// −1), `heading` −1 while the sonde does not move. Only `comment` differs (it says the
+/// sonde is simulated), and `dev` is added.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PayloadSummary {
     /// Always `PAYLOAD_SUMMARY`.
     #[serde(rename = "type")]
     pub kind: String,
+    /// Name of the receiving station.
+    pub station: String,
     /// The serial.
     pub callsign: String,
     /// Degrees.
@@ -80,39 +88,103 @@ pub struct PayloadSummary {
     pub longitude: f64,
     /// m.
     pub altitude: f64,
-    /// Horizontal speed, km/h.
+    /// Horizontal speed, km/h (the decoder's `vel_h` × 3.6).
     pub speed: f64,
-    /// Degrees.
+    /// Degrees clockwise from north; −1 while the horizontal speed is zero.
     pub heading: f64,
     /// UTC `HH:MM:SS`.
     pub time: String,
-    /// Sonde model, e.g. `RS41-SGP`.
+    /// Says the sonde is simulated.
+    pub comment: String,
+    /// Sonde type, `RS41`.
     pub model: String,
-    /// `402.5000 MHz`.
+    /// Receive frequency, `402.5000 MHz`.
     pub freq: String,
-    /// °C (omitted until known).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub temp: Option<f64>,
-    /// % (omitted until known).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub humidity: Option<f64>,
-    /// hPa (omitted until known).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pressure: Option<f64>,
+    /// °C, −273 until the decoder has the temperature calibration.
+    pub temp: f64,
+    /// Frame counter.
+    pub frame: u32,
+    /// UTC of the frame, ISO 8601 with offset.
+    pub datetime: String,
+    /// Burst-kill countdown, s (65535: none).
+    pub bt: u16,
+    /// %, −1 until known.
+    pub humidity: f64,
+    /// hPa, −1 until known.
+    pub pressure: f64,
     /// Satellites.
     pub sats: u8,
     /// V.
     pub batt: f64,
+    /// Signal-to-noise ratio at the station, dB (omitted without a radio link).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snr: Option<f64>,
+    /// Variant, e.g. `RS41-SGP` (`RS41` until the calibration names it).
+    pub subtype: String,
     /// m/s.
     pub vel_v: f64,
     /// m/s.
     pub vel_h: f64,
-    /// Frame counter.
-    pub frame: u32,
-    /// Says the sonde is simulated.
-    pub comment: String,
+    /// XDATA text, when the sonde sends some.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aux: Option<String>,
     /// Always `true`: simulated.
     pub dev: bool,
+}
+
+/// What the receiving station adds to a decoded frame's summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SummaryContext {
+    /// Station name (default `sondetwin`).
+    pub station: String,
+    /// Receive frequency when the frame does not carry it yet, kHz.
+    pub freq_khz: Option<u32>,
+    /// Signal-to-noise ratio, dB.
+    pub snr_db: Option<f64>,
+}
+
+impl Default for SummaryContext {
+    fn default() -> Self {
+        SummaryContext {
+            station: "sondetwin".into(),
+            freq_khz: None,
+            snr_db: None,
+        }
+    }
+}
+
+/// Unix milliseconds of a decoder datetime `YYYY-MM-DDTHH:MM:SS.sssZ`.
+fn unix_ms_of_datetime(datetime: &str) -> Option<i64> {
+    let (date, time) = datetime.strip_suffix('Z')?.split_once('T')?;
+    let mut d = date.split('-').map(|p| p.parse::<i64>().ok());
+    let (y, m, day) = (d.next()??, d.next()??, d.next()??);
+    let mut t = time.split(':');
+    let (h, min) = (
+        t.next()?.parse::<i64>().ok()?,
+        t.next()?.parse::<i64>().ok()?,
+    );
+    let sec: f64 = t.next()?.parse().ok()?;
+    // Days from civil (proleptic Gregorian, March-based years).
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * (m + if m > 2 { -3 } else { 9 }) + 2) / 5 + day - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    Some(days * 86_400_000 + (h * 3600 + min * 60) * 1000 + (sec * 1000.0).round() as i64)
+}
+
+/// UTC of a decoder datetime (GPS clock) as the station's summary writes it: Python's
+/// `isoformat()` of an aware datetime, e.g. `2026-12-17T04:25:00.001000+00:00`.
+fn utc_iso_of_gps_datetime(datetime: &str) -> Option<String> {
+    let ms = unix_ms_of_datetime(datetime)? - crate::downlink::gps::GPS_MINUS_UTC_S * 1000;
+    let iso = crate::downlink::gps::iso_from_unix_ms(ms);
+    let (whole, frac) = iso.strip_suffix('Z')?.split_once('.')?;
+    Some(if frac == "000" {
+        format!("{whole}+00:00")
+    } else {
+        format!("{whole}.{frac}000+00:00")
+    })
 }
 
 /// `HH:MM:SS` UTC of a decoder datetime (GPS clock, 18 s ahead of UTC).
@@ -130,31 +202,40 @@ fn utc_hms_of_gps_datetime(datetime: &str) -> Option<String> {
 }
 
 impl PayloadSummary {
-    /// The summary of one decoded frame.
-    pub fn from_decoder_json(j: &DecoderJson) -> PayloadSummary {
+    /// The summary of one decoded frame as `ctx`'s station sends it.
+    pub fn from_decoder_json(j: &DecoderJson, ctx: &SummaryContext) -> PayloadSummary {
+        let utc_iso = utc_iso_of_gps_datetime(&j.datetime);
         PayloadSummary {
             kind: "PAYLOAD_SUMMARY".into(),
+            station: ctx.station.clone(),
             callsign: j.id.clone(),
             latitude: j.lat,
             longitude: j.lon,
             altitude: j.alt,
-            speed: (j.vel_h * 3.6 * 100.0).round() / 100.0,
-            heading: j.heading,
+            speed: j.vel_h * 3.6,
+            heading: if j.vel_h > 0.0 { j.heading } else { -1.0 },
             time: utc_hms_of_gps_datetime(&j.datetime).unwrap_or_default(),
-            model: j.subtype.clone(),
+            comment: SIMULATION_COMMENT.into(),
+            model: j.sonde_type.clone(),
             freq: j
-                .tx_frequency
+                .freq
+                .or(j.tx_frequency)
+                .or(ctx.freq_khz)
                 .map(|khz| format!("{:.4} MHz", f64::from(khz) / 1000.0))
                 .unwrap_or_default(),
-            temp: j.temp,
-            humidity: j.humidity,
-            pressure: j.pressure,
+            temp: j.temp.unwrap_or(-273.0),
+            frame: j.frame,
+            datetime: utc_iso.unwrap_or_default(),
+            bt: j.bt,
+            humidity: j.humidity.unwrap_or(-1.0),
+            pressure: j.pressure.unwrap_or(-1.0),
             sats: j.sats,
             batt: j.batt,
+            snr: ctx.snr_db.map(|s| crate::downlink::decoder::round_to(s, 1)),
+            subtype: j.subtype.clone(),
             vel_v: j.vel_v,
             vel_h: j.vel_h,
-            frame: j.frame,
-            comment: SIMULATION_COMMENT.into(),
+            aux: j.aux.clone(),
             dev: true,
         }
     }
@@ -173,7 +254,8 @@ impl PayloadSummary {
     }
 }
 
-/// A socket bound on 127.0.0.1 that sends to one loopback destination.
+/// A socket that sends to one destination: bound on loopback for a loopback target, on the
+/// unspecified address only for a remote target the config allowed.
 #[derive(Debug)]
 pub struct UdpFeed {
     socket: UdpSocket,
@@ -183,11 +265,19 @@ pub struct UdpFeed {
 impl UdpFeed {
     /// A feed to `target`, which must be loopback.
     pub fn new(target: SocketAddr) -> Result<UdpFeed, UdpError> {
-        if !target.ip().is_loopback() {
-            return Err(UdpError::NotLoopback { addr: target });
-        }
-        let socket = UdpSocket::bind((Ipv4Addr::LOCALHOST, 0))
-            .map_err(|source| UdpError::Bind { source })?;
+        UdpFeed::with_remote(target, false)
+    }
+
+    /// A feed to `target`; a target that is not loopback needs `allow_remote`.
+    pub fn with_remote(target: SocketAddr, allow_remote: bool) -> Result<UdpFeed, UdpError> {
+        let bind: SocketAddr = match (target.ip().is_loopback(), target.is_ipv4()) {
+            (true, true) => (Ipv4Addr::LOCALHOST, 0).into(),
+            (true, false) => (Ipv6Addr::LOCALHOST, 0).into(),
+            (false, _) if !allow_remote => return Err(UdpError::NotLoopback { addr: target }),
+            (false, true) => (Ipv4Addr::UNSPECIFIED, 0).into(),
+            (false, false) => (Ipv6Addr::UNSPECIFIED, 0).into(),
+        };
+        let socket = UdpSocket::bind(bind).map_err(|source| UdpError::Bind { bind, source })?;
         Ok(UdpFeed { socket, target })
     }
 
@@ -215,28 +305,61 @@ impl UdpFeed {
 pub struct GroundStationFeeds {
     decoder_json: Option<UdpFeed>,
     payload_summary: Option<UdpFeed>,
+    summary: SummaryContext,
 }
 
 impl GroundStationFeeds {
-    /// Opens the enabled feeds.
+    /// Opens the enabled feeds; warns once for every target that leaves the machine.
     pub fn new(config: &UdpOutputs) -> Result<GroundStationFeeds, UdpError> {
-        let open = |enabled: bool, addr: Result<SocketAddr, ParamsError>| {
-            if enabled {
-                UdpFeed::new(addr?).map(Some)
-            } else {
-                Ok(None)
+        let remote = config.allow_remote;
+        let open = |enabled: bool, key: &'static str, out: &crate::downlink::params::UdpOutput| {
+            if !enabled {
+                return Ok(None);
             }
+            let addr: SocketAddr = out.socket_addr(key, remote)?;
+            if !addr.ip().is_loopback() {
+                tracing::warn!(
+                    "downlink.udp.{key}: sending to {addr}, off this machine \
+                     (downlink.udp.allow_remote); objects carry \"dev\": true"
+                );
+            }
+            UdpFeed::with_remote(addr, remote).map(Some)
         };
         Ok(GroundStationFeeds {
             decoder_json: open(
                 config.decoder_json.enabled,
-                config.decoder_json.socket_addr("decoder_json"),
+                "decoder_json",
+                &config.decoder_json,
             )?,
             payload_summary: open(
                 config.payload_summary.enabled,
-                config.payload_summary.socket_addr("payload_summary"),
+                "payload_summary",
+                &config.payload_summary,
             )?,
+            summary: SummaryContext {
+                station: config.station.clone(),
+                ..SummaryContext::default()
+            },
         })
+    }
+
+    /// The destinations of the enabled feeds (decoder JSON, PAYLOAD_SUMMARY).
+    pub fn targets(&self) -> (Option<SocketAddr>, Option<SocketAddr>) {
+        (
+            self.decoder_json.as_ref().map(UdpFeed::target),
+            self.payload_summary.as_ref().map(UdpFeed::target),
+        )
+    }
+
+    /// The feeds with the station name, frequency and SNR their summaries carry.
+    pub fn with_summary_context(mut self, summary: SummaryContext) -> Self {
+        self.summary = summary;
+        self
+    }
+
+    /// Sets the SNR the next summaries carry (from the radio link), dB.
+    pub fn set_snr_db(&mut self, snr_db: Option<f64>) {
+        self.summary.snr_db = snr_db;
     }
 
     /// Sends one frame's decoder JSON and its PAYLOAD_SUMMARY to the enabled feeds; returns
@@ -247,7 +370,7 @@ impl GroundStationFeeds {
             None => Ok(()),
         };
         let b = match &self.payload_summary {
-            Some(feed) => PayloadSummary::from_decoder_json(json)
+            Some(feed) => PayloadSummary::from_decoder_json(json, &self.summary)
                 .datagram()
                 .and_then(|d| feed.send(&d)),
             None => Ok(()),
@@ -269,6 +392,18 @@ mod tests {
         assert_eq!(
             utc_hms_of_gps_datetime("2015-08-02T00:00:10.000Z").as_deref(),
             Some("23:59:52")
+        );
+    }
+
+    #[test]
+    fn gps_datetime_becomes_the_stations_utc_iso() {
+        assert_eq!(
+            utc_iso_of_gps_datetime("2015-08-02T11:59:26.000Z").as_deref(),
+            Some("2015-08-02T11:59:08+00:00")
+        );
+        assert_eq!(
+            utc_iso_of_gps_datetime("2024-03-01T00:00:10.250Z").as_deref(),
+            Some("2024-02-29T23:59:52.250000+00:00")
         );
     }
 

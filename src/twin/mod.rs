@@ -126,11 +126,20 @@ pub struct Twin {
     launched: bool,
     burst_reported: bool,
     peak_accel_mps2: f64,
+    /// Origin (UTC ns) and seconds per simulated second of the frames' clock, when it is not
+    /// launch time plus simulation time.
+    frame_clock: Option<(i64, f64)>,
 }
 
 impl Twin {
-    /// Builds the twin at simulation time 0.
-    pub fn new(setup: TwinSetup) -> Result<Self, TwinError> {
+    /// Builds the twin at simulation time 0. A `downlink.serial` of `auto` becomes the run's
+    /// serial here, from the seed and the launch second.
+    pub fn new(mut setup: TwinSetup) -> Result<Self, TwinError> {
+        setup.downlink.serial = crate::downlink::params::resolve_serial(
+            &setup.downlink.serial,
+            setup.seed,
+            setup.launch_utc_ns,
+        );
         for (key, value) in [
             ("state_rate_hz", setup.rates.state_rate_hz),
             ("accel_sample_rate_hz", setup.rates.accel_sample_rate_hz),
@@ -161,7 +170,18 @@ impl Twin {
             launched: false,
             burst_reported: false,
             peak_accel_mps2: 0.0,
+            frame_clock: None,
         })
+    }
+
+    /// Puts the frames on another clock: frame `t` is stamped `origin_utc_ns + t·ratio`
+    /// instead of launch time + `t`. A node paced at `speed` passes its start on the wall
+    /// clock and `1/speed`, so each frame carries the moment it is sent (see
+    /// [`FrameTime`](crate::downlink::params::FrameTime)).
+    pub fn set_frame_clock(&mut self, origin_utc_ns: i64, ratio: f64) {
+        if ratio.is_finite() && ratio > 0.0 {
+            self.frame_clock = Some((origin_utc_ns, ratio));
+        }
     }
 
     /// Simulation time reached by the flight, s.
@@ -389,7 +409,10 @@ impl Twin {
             }
         };
         let truth = SondeTruth {
-            utc_ns: crate::node::messages::sim_utc_ns(self.setup.launch_utc_ns, t),
+            utc_ns: match self.frame_clock {
+                Some((origin, ratio)) => crate::node::messages::sim_utc_ns(origin, t * ratio),
+                None => crate::node::messages::sim_utc_ns(self.setup.launch_utc_ns, t),
+            },
             position_enu_m: p,
             velocity_enu_mps: radio.body.velocity_mps,
             temperature_k: air.temperature_k,

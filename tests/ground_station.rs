@@ -1,0 +1,678 @@
+//! The twin as ground-station software sees it: every decoder-JSON object, from `decode` of
+//! every input format and from the live UDP feed, held against the station's documented
+//! contract (`../shared/reference/rs41-downlink.md`, "What ground-station software expects");
+//! the payload summary field by field; frame time in accelerated runs; `bits` air time.
+
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use serde_json::Value;
+
+use crate::interop_peers::free_port;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_sondetwin")
+}
+
+fn sondetwin(args: &[&str]) -> std::process::Output {
+    let out = Command::new(bin()).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "sondetwin {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn default_config() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml")
+}
+
+fn now_unix_s() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+}
+
+/// Unix seconds of `YYYY-MM-DDTHH:MM:SS[.sss]Z`, written independently of the crate.
+fn unix_s_of_iso(s: &str) -> Option<f64> {
+    let s = s.strip_suffix('Z')?;
+    let (date, time) = s.split_once('T')?;
+    let d: Vec<i64> = date
+        .split('-')
+        .map(|p| p.parse().ok())
+        .collect::<Option<_>>()?;
+    let t: Vec<f64> = time
+        .split(':')
+        .map(|p| p.parse().ok())
+        .collect::<Option<_>>()?;
+    let (y, m, day) = (d[0], d[1], d[2]);
+    // Days since 1970 by counting (slow but obviously right for 1970..2100).
+    let leap = |y: i64| (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    let mut days = 0i64;
+    for yy in 1970..y {
+        days += if leap(yy) { 366 } else { 365 };
+    }
+    let month_days = [
+        31,
+        if leap(y) { 29 } else { 28 },
+        31,
+        30,
+        31,
+        30,
+        31,
+        31,
+        30,
+        31,
+        30,
+        31,
+    ];
+    days += month_days[..(m - 1) as usize].iter().sum::<i64>() + day - 1;
+    Some(days as f64 * 86_400.0 + t[0] * 3600.0 + t[1] * 60.0 + t[2])
+}
+
+const GPS_MINUS_UTC_S: f64 = 18.0;
+
+/// The contract of the widely used station's UDP input, as documented: one datagram, one
+/// JSON object ending in a newline, under 1024 bytes; required `type, frame, id, datetime,
+/// lat, lon, alt, version`; optional fields of the right types; dropped when more than 3 h
+/// from `now`, with fewer than 4 satellites, above 50 km, at lat = lon = 0, or with a serial
+/// not `[C-Z]\d{7}`. Also holds the reference decoder's printed precision. Returns the object.
+fn station_accepts(datagram: &[u8], now_unix_s: f64) -> Result<Value, String> {
+    if datagram.len() >= 1024 {
+        return Err(format!("{} bytes, not under 1024", datagram.len()));
+    }
+    let Some(body) = datagram.strip_suffix(b"\n") else {
+        return Err("no newline at the end".into());
+    };
+    if body.contains(&b'\n') {
+        return Err("more than one line".into());
+    }
+    let v: Value = serde_json::from_slice(body).map_err(|e| format!("not JSON: {e}"))?;
+    let o = v.as_object().ok_or("not an object")?;
+    for key in [
+        "type", "frame", "id", "datetime", "lat", "lon", "alt", "version",
+    ] {
+        if !o.contains_key(key) {
+            return Err(format!("JSON object missing required field {key}"));
+        }
+    }
+    let is = |key: &str, ok: fn(&Value) -> bool| -> Result<(), String> {
+        match o.get(key) {
+            Some(x) if !ok(x) => Err(format!("{key} = {x}: wrong type")),
+            _ => Ok(()),
+        }
+    };
+    let int = |x: &Value| x.is_u64();
+    let num = |x: &Value| x.is_number();
+    let text = |x: &Value| x.is_string();
+    for key in [
+        "type",
+        "id",
+        "datetime",
+        "version",
+        "subtype",
+        "rs41_mainboard",
+        "aux",
+    ] {
+        is(key, text)?;
+    }
+    for key in [
+        "frame",
+        "sats",
+        "bt",
+        "freq",
+        "tx_frequency",
+        "rs41_mainboard_fw",
+    ] {
+        is(key, int)?;
+    }
+    for key in [
+        "lat", "lon", "alt", "vel_h", "heading", "vel_v", "batt", "temp", "humidity", "pressure",
+    ] {
+        is(key, num)?;
+    }
+    is("dev", Value::is_boolean)?;
+    for (key, want) in [
+        ("ref_datetime", "GPS"),
+        ("ref_position", "GPS"),
+        ("type", "RS41"),
+    ] {
+        if o.get(key).and_then(Value::as_str) != Some(want) {
+            return Err(format!("{key} is not {want:?}"));
+        }
+    }
+    let known = [
+        "type",
+        "frame",
+        "id",
+        "datetime",
+        "lat",
+        "lon",
+        "alt",
+        "vel_h",
+        "heading",
+        "vel_v",
+        "sats",
+        "bt",
+        "batt",
+        "temp",
+        "humidity",
+        "pressure",
+        "aux",
+        "subtype",
+        "freq",
+        "rs41_mainboard",
+        "rs41_mainboard_fw",
+        "tx_frequency",
+        "ref_datetime",
+        "ref_position",
+        "version",
+        "dev",
+    ];
+    if let Some(k) = o.keys().find(|k| !known.contains(&k.as_str())) {
+        return Err(format!("unknown key {k}"));
+    }
+    for (key, decimals) in [
+        ("lat", 5),
+        ("lon", 5),
+        ("alt", 5),
+        ("vel_h", 5),
+        ("heading", 5),
+        ("vel_v", 5),
+        ("batt", 2),
+        ("temp", 1),
+        ("humidity", 1),
+        ("pressure", 2),
+    ] {
+        if let Some(x) = o.get(key).and_then(Value::as_f64) {
+            let scaled = x * 10f64.powi(decimals);
+            if (scaled - scaled.round()).abs() > 1e-6 * scaled.abs().max(1.0) {
+                return Err(format!("{key} = {x}: more than {decimals} decimals"));
+            }
+        }
+    }
+    let id = o["id"].as_str().unwrap();
+    let b = id.as_bytes();
+    if !(b.len() == 8 && (b'C'..=b'Z').contains(&b[0]) && b[1..].iter().all(u8::is_ascii_digit)) {
+        return Err(format!("serial {id:?} is not [C-Z]\\d{{7}}"));
+    }
+    let dt = o["datetime"].as_str().unwrap();
+    let t = unix_s_of_iso(dt).ok_or_else(|| format!("datetime {dt:?} does not parse"))?;
+    if (t - GPS_MINUS_UTC_S - now_unix_s).abs() > 3.0 * 3600.0 {
+        return Err(format!("datetime {dt} more than 3 h from now"));
+    }
+    if o.get("sats").and_then(Value::as_u64).unwrap_or(0) < 4 {
+        return Err("fewer than 4 satellites".into());
+    }
+    if o["alt"].as_f64().unwrap() > 50_000.0 {
+        return Err("above 50 km".into());
+    }
+    if o["lat"].as_f64() == Some(0.0) && o["lon"].as_f64() == Some(0.0) {
+        return Err("lat = lon = 0".into());
+    }
+    Ok(v)
+}
+
+fn lines_as_datagrams(stdout: &[u8]) -> Vec<Vec<u8>> {
+    String::from_utf8_lossy(stdout)
+        .lines()
+        .map(|l| format!("{l}\n").into_bytes())
+        .collect()
+}
+
+/// Checks every object of one path; returns them.
+fn all_accepted(path: &str, datagrams: &[Vec<u8>], now: f64) -> Vec<Value> {
+    datagrams
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            station_accepts(d, now).unwrap_or_else(|e| {
+                panic!(
+                    "{path}: object {k} dropped: {e}\n{}",
+                    String::from_utf8_lossy(d)
+                )
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn every_frame_of_a_10_min_flight_is_accepted_on_every_path() {
+    use sondetwin::downlink::formats::{BitEncoding, frame_second_bits, rawhex_line, xorhex_line};
+    use sondetwin::downlink::fsk::{FskParams, modulate, write_wav};
+    let dir = tempfile::tempdir().unwrap();
+    // One flight near now (the station's clock window), written in every form `frames`
+    // writes (the same library calls), then decoded by the real `decode` command.
+    let frames: Vec<Vec<u8>> = twin_frames(&[], 600.0)
+        .into_iter()
+        .map(|f| f.frame.bytes)
+        .collect();
+    let write = |name: &str, bytes: Vec<u8>| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, bytes).unwrap();
+        path.to_str().unwrap().to_owned()
+    };
+    let text = |line: fn(&[u8]) -> String| {
+        frames
+            .iter()
+            .map(|f| line(f) + "\n")
+            .collect::<String>()
+            .into_bytes()
+    };
+    let bits = |e| {
+        frames
+            .iter()
+            .flat_map(|f| frame_second_bits(f, e))
+            .collect()
+    };
+    let params = FskParams {
+        noise_rms: 0.1,
+        ..FskParams::default()
+    };
+    let on_air: Vec<Vec<u8>> = frames
+        .iter()
+        .map(|f| sondetwin::downlink::scramble::scrambled(f))
+        .collect();
+    let mut wav = std::io::Cursor::new(Vec::new());
+    write_wav(
+        &modulate(&on_air, &params, 7).unwrap(),
+        params.sample_rate_hz,
+        &mut wav,
+    )
+    .unwrap();
+    let wav = wav.into_inner();
+    let inputs = [
+        ("rawhex", write("f.rawhex", text(rawhex_line))),
+        ("xorhex", write("f.xorhex", text(xorhex_line))),
+        ("bits", write("f.bits", bits(BitEncoding::Bytes))),
+        ("bits", write("f.ascii", bits(BitEncoding::Ascii))),
+        ("wav", write("f.wav", wav)),
+    ];
+    let mut reference: Option<Vec<Value>> = None;
+    for (format, file) in &inputs {
+        let out = sondetwin(&["decode", "--format", format, "--freq", "402.5", file]);
+        let path = format!("decode --format {format} {file}");
+        let objects = all_accepted(&path, &lines_as_datagrams(&out.stdout), now_unix_s());
+        assert_eq!(objects.len(), 601, "{path}: frames 0..=600");
+        for (k, o) in objects.iter().enumerate() {
+            assert_eq!(o["frame"], k, "{path}");
+            assert_eq!(o["freq"], 402_500, "{path}");
+        }
+        match &reference {
+            None => reference = Some(objects),
+            Some(r) => assert_eq!(r, &objects, "{path} decodes differently from rawhex"),
+        }
+    }
+    println!("decode: 601 frames accepted from rawhex, xorhex, bits (bytes, ascii) and wav");
+}
+
+#[test]
+fn every_frame_of_the_live_feed_of_a_10_min_flight_is_accepted() {
+    let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    rx.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    let target = format!(
+        "downlink.udp.decoder_json.address={}",
+        rx.local_addr().unwrap()
+    );
+    let zenoh_port = free_port().to_string();
+    let mut child = Command::new(bin())
+        .arg("run")
+        .arg(default_config())
+        .args([
+            "--speed",
+            "max",
+            "--duration",
+            "600",
+            "--no-dds",
+            "--no-record",
+            "--zenoh-port",
+            &zenoh_port,
+            "--set",
+            &target,
+            "--set",
+            "downlink.udp.payload_summary.enabled=false",
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut datagrams = Vec::new();
+    let mut buf = [0u8; 65_536];
+    while datagrams.len() < 601 {
+        match rx.recv(&mut buf) {
+            Ok(n) => datagrams.push(buf[..n].to_vec()),
+            Err(e) => {
+                let _ = child.kill();
+                panic!("after {} datagrams: {e}", datagrams.len());
+            }
+        }
+    }
+    let status = child.wait().unwrap();
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert!(status.success(), "{stderr}");
+    let objects = all_accepted("live feed", &datagrams, now_unix_s());
+    for (k, o) in objects.iter().enumerate() {
+        assert_eq!(o["frame"], k);
+        assert_eq!(o["freq"], 402_500);
+        assert_eq!(o["dev"], true);
+    }
+    println!("live feed: 601 of 601 frames accepted");
+}
+
+/// The frames of a short twin flight from a launch config, flown in-process.
+fn twin_frames(overrides: &[&str], seconds: f64) -> Vec<sondetwin::twin::FrameSample> {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let loaded = sondetwin::config::load(&default_config(), &overrides).unwrap();
+    let mut twin = sondetwin::cli::simulate::build_twin(&loaded, now_unix_s()).unwrap();
+    let mut frames = Vec::new();
+    sondetwin::cli::simulate::fly(
+        &mut twin,
+        Some(seconds),
+        false,
+        &mut Vec::new().into_iter().peekable(),
+        |o| {
+            if let sondetwin::twin::Output::Frame(f) = o {
+                frames.push((**f).clone());
+            }
+            Ok(())
+        },
+    )
+    .unwrap();
+    frames
+}
+
+#[test]
+fn the_payload_summary_has_the_stations_fields_and_formats() {
+    use sondetwin::downlink::decoder::Rs41Decoder;
+    use sondetwin::output::udp::{PayloadSummary, SummaryContext};
+    let frames = twin_frames(&[], 60.0);
+    let mut decoder = Rs41Decoder::new().with_frequency_khz(402_500);
+    let ctx = SummaryContext {
+        station: "GS-TEST".into(),
+        freq_khz: Some(402_500),
+        snr_db: Some(21.04),
+    };
+    // The station's summary exporter: its fields, then the extra fields it passes on.
+    let station_fields = [
+        "type",
+        "station",
+        "callsign",
+        "latitude",
+        "longitude",
+        "altitude",
+        "speed",
+        "heading",
+        "time",
+        "comment",
+        "model",
+        "freq",
+        "temp",
+        "frame",
+        "datetime",
+    ];
+    let extra_fields = [
+        "bt", "humidity", "pressure", "sats", "batt", "snr", "subtype", "vel_v", "vel_h",
+    ];
+    for (k, f) in frames.iter().enumerate() {
+        let json = decoder.decode(&f.frame.bytes).unwrap().json.unwrap();
+        let s = serde_json::to_value(PayloadSummary::from_decoder_json(&json, &ctx)).unwrap();
+        let o = s.as_object().unwrap();
+        for key in station_fields.iter().chain(&extra_fields) {
+            assert!(o.contains_key(*key), "frame {k}: no {key}: {s}");
+        }
+        let mut keys: Vec<&str> = o.keys().map(String::as_str).collect();
+        keys.retain(|key| !station_fields.contains(key) && !extra_fields.contains(key));
+        assert_eq!(keys, ["dev"], "frame {k}: keys the station does not send");
+        assert_eq!(o["type"], "PAYLOAD_SUMMARY");
+        assert_eq!(o["station"], "GS-TEST");
+        assert_eq!(o["callsign"], json.id.as_str());
+        assert_eq!(o["model"], "RS41", "frame {k}");
+        assert_eq!(
+            o["subtype"],
+            if k >= 34 { "RS41-SGP" } else { "RS41" },
+            "frame {k}"
+        );
+        assert_eq!(o["freq"], "402.5000 MHz", "frame {k}");
+        assert_eq!(o["snr"], 21.0);
+        assert_eq!(o["frame"], k);
+        assert_eq!(o["dev"], true);
+        assert!(o["bt"].is_u64() && o["sats"].is_u64() && o["frame"].is_u64());
+        for key in [
+            "latitude",
+            "longitude",
+            "altitude",
+            "speed",
+            "heading",
+            "temp",
+            "humidity",
+            "pressure",
+            "batt",
+            "vel_v",
+            "vel_h",
+        ] {
+            assert!(o[key].is_number(), "frame {k}: {key} = {}", o[key]);
+        }
+        assert!((o["speed"].as_f64().unwrap() - json.vel_h * 3.6).abs() < 1e-9);
+        // Missing PTU as the station's placeholders, real values once the calibration is in.
+        let temp = o["temp"].as_f64().unwrap();
+        match json.temp {
+            Some(t) => assert_eq!(temp, t),
+            None => assert_eq!(temp, -273.0, "frame {k}"),
+        }
+        if k >= 6 {
+            assert!(
+                json.temp.is_some(),
+                "frame {k}: no temperature after 6 frames"
+            );
+        }
+        assert_eq!(o["humidity"].as_f64(), Some(json.humidity.unwrap_or(-1.0)));
+        assert_eq!(o["pressure"].as_f64(), Some(json.pressure.unwrap_or(-1.0)));
+        let heading = o["heading"].as_f64().unwrap();
+        if json.vel_h == 0.0 {
+            assert_eq!(heading, -1.0, "frame {k}: heading before any movement");
+        } else {
+            assert_eq!(heading, json.heading);
+        }
+        // time HH:MM:SS and datetime in UTC (the frame is GPS time, 18 s ahead).
+        let gps = unix_s_of_iso(&json.datetime).unwrap();
+        let utc = (gps - GPS_MINUS_UTC_S).floor() as i64;
+        let hms = format!(
+            "{:02}:{:02}:{:02}",
+            utc.rem_euclid(86_400) / 3600,
+            utc.rem_euclid(3600) / 60,
+            utc.rem_euclid(60)
+        );
+        assert_eq!(o["time"], hms.as_str());
+        let dt = o["datetime"].as_str().unwrap();
+        assert!(dt.ends_with("+00:00"), "{dt}");
+        let iso_z = format!("{}Z", dt.trim_end_matches("+00:00"));
+        assert!((unix_s_of_iso(&iso_z).unwrap() - (gps - GPS_MINUS_UTC_S)).abs() < 1e-3);
+    }
+    let first = frames[0].frame.bytes.clone();
+    let mut fresh = Rs41Decoder::new();
+    let j = fresh.decode(&first).unwrap().json.unwrap();
+    let s = PayloadSummary::from_decoder_json(&j, &ctx);
+    println!(
+        "frame 0 summary: {}",
+        String::from_utf8_lossy(&s.datagram().unwrap()).trim()
+    );
+}
+
+#[test]
+fn a_20_min_flight_at_speed_20_keeps_the_station_clock_under_wall_clock_frame_time() {
+    let loaded = sondetwin::config::load(
+        &default_config(),
+        &["downlink.frame_time=wall_clock".to_string()],
+    )
+    .unwrap();
+    let launch_s = now_unix_s().floor();
+    let mut twin = sondetwin::cli::simulate::build_twin(&loaded, launch_s).unwrap();
+    // What the node does at --speed 20 with downlink.frame_time: wall_clock. The claim is
+    // per frame (each carries its send time), so the first 20 min of the flight stand for it.
+    twin.set_frame_clock((launch_s * 1e9) as i64, 1.0 / 20.0);
+    let mut decoder = sondetwin::downlink::decoder::Rs41Decoder::new();
+    let (mut n, mut last_gps, mut worst) = (0usize, f64::NEG_INFINITY, 0f64);
+    sondetwin::cli::simulate::fly(
+        &mut twin,
+        Some(1200.0),
+        false,
+        &mut Vec::new().into_iter().peekable(),
+        |o| {
+            if let sondetwin::twin::Output::Frame(f) = o {
+                let json = decoder.decode(&f.frame.bytes).unwrap().json.unwrap();
+                let mut d = serde_json::to_vec(&json).unwrap();
+                d.push(b'\n');
+                // The wall clock at which a node paced at speed 20 sends this frame.
+                let sent = launch_s + f.t_s / 20.0;
+                let v = station_accepts(&d, sent)
+                    .unwrap_or_else(|e| panic!("frame {} (t = {} s): {e}", json.frame, f.t_s));
+                let gps = unix_s_of_iso(v["datetime"].as_str().unwrap()).unwrap();
+                assert!(gps > last_gps, "frame {}: time not increasing", json.frame);
+                last_gps = gps;
+                worst = worst.max((gps - GPS_MINUS_UTC_S - sent).abs());
+                n += 1;
+            }
+            Ok(())
+        },
+    )
+    .unwrap();
+    assert!(worst < 0.001, "frame time off the wall clock by {worst} s");
+    println!(
+        "speed 20, frame_time wall_clock: {n} frames to t = {:.0} s accepted; \
+         frame time within {:.1} ms of the send time",
+        twin.time_s(),
+        worst * 1e3
+    );
+}
+
+#[test]
+fn a_live_run_at_speed_20_with_wall_clock_frame_time_stays_on_the_stations_clock() {
+    let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    rx.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    let target = format!(
+        "downlink.udp.decoder_json.address={}",
+        rx.local_addr().unwrap()
+    );
+    let zenoh_port = free_port().to_string();
+    let mut child = Command::new(bin())
+        .arg("run")
+        .arg(default_config())
+        .args([
+            "--speed",
+            "20",
+            "--duration",
+            "60",
+            "--no-dds",
+            "--no-record",
+            "--zenoh-port",
+            &zenoh_port,
+            "--set",
+            &target,
+            "--set",
+            "downlink.frame_time=wall_clock",
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut buf = [0u8; 65_536];
+    let mut worst = 0f64;
+    for k in 0..=60u64 {
+        let n = rx.recv(&mut buf).unwrap_or_else(|e| {
+            let _ = child.kill();
+            panic!("frame {k}: {e}")
+        });
+        let now = now_unix_s();
+        let v = station_accepts(&buf[..n], now).unwrap();
+        assert_eq!(v["frame"], k);
+        let gps = unix_s_of_iso(v["datetime"].as_str().unwrap()).unwrap();
+        worst = worst.max((gps - GPS_MINUS_UTC_S - now).abs());
+    }
+    assert!(child.wait().unwrap().success());
+    // Frames carry the moment the node is due to send them; a loaded machine (CI, shared
+    // cores) delivers some late, which is still far inside the station's 3 h window.
+    assert!(worst < 5.0, "frame time {worst} s from the receive time");
+    println!(
+        "live speed 20, wall_clock: 61 frames within {:.0} ms of arrival",
+        worst * 1e3
+    );
+}
+
+#[test]
+fn each_run_gets_a_fresh_serial_unless_the_config_pins_one() {
+    let id = |sets: &[&str]| twin_frames(sets, 1.0)[0].frame.telemetry.serial.clone();
+    let a = id(&["launch.time=2026-06-01T11:30:00Z"]);
+    let b = id(&["launch.time=2026-06-01T11:30:01Z"]);
+    assert_ne!(a, b, "two launches, one serial");
+    assert_eq!(
+        a,
+        id(&["launch.time=2026-06-01T11:30:00Z"]),
+        "not reproducible"
+    );
+    let pinned = [
+        "launch.time=2026-06-01T11:30:01Z",
+        "downlink.serial=S1234567",
+    ];
+    assert_eq!(id(&pinned), "S1234567");
+    println!("serials: {a} and {b} for launches 1 s apart; pinned S1234567 kept");
+}
+
+#[test]
+fn bits_frames_are_4800_bits_apart_and_a_fixed_518_byte_reader_decodes_every_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.bits");
+    let cfg = default_config();
+    sondetwin(&[
+        "frames",
+        cfg.to_str().unwrap(),
+        "--format",
+        "bits",
+        "--out",
+        out.to_str().unwrap(),
+        "--duration",
+        "30",
+        "--set",
+        "launch.time=2026-06-01T11:30:00Z",
+    ]);
+    let bits = std::fs::read(&out).unwrap();
+    assert!(bits.iter().all(|&b| b <= 1), "bytes 0x00/0x01 by default");
+    assert_eq!(bits.len(), 31 * 4800, "one second of air time per frame");
+    // A reader that knows only the on-air header and reads a fixed 518 bytes after it.
+    let header: Vec<u8> = [0x10u8, 0xB6, 0xCA, 0x11, 0x22, 0x96, 0x12, 0xF8]
+        .iter()
+        .flat_map(|b| (0..8).map(move |k| (b >> k) & 1))
+        .collect();
+    let mut decoder = sondetwin::downlink::decoder::Rs41Decoder::new();
+    let (mut starts, mut decoded, mut i) = (Vec::new(), 0, 0);
+    while i + 64 <= bits.len() {
+        if bits[i..i + 64] != header[..] {
+            i += 1;
+            continue;
+        }
+        starts.push(i);
+        let end = (i + 518 * 8).min(bits.len());
+        let bytes: Vec<u8> = bits[i..end]
+            .chunks(8)
+            .map(|c| c.iter().enumerate().fold(0u8, |a, (k, &b)| a | (b << k)))
+            .collect();
+        if bytes.len() >= 320 {
+            let json = decoder
+                .decode_on_air(&bytes[..320])
+                .ok()
+                .and_then(|d| d.json);
+            decoded += usize::from(json.is_some());
+        }
+        i = end;
+    }
+    let gaps: Vec<usize> = starts.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(gaps.iter().all(|&g| g == 4800), "{gaps:?}");
+    assert_eq!((starts.len(), decoded), (31, 31));
+    println!("bits: 31 headers 4800 bits apart; the 518-byte reader decoded 31 of 31");
+}

@@ -676,3 +676,156 @@ fn bits_frames_are_4800_bits_apart_and_a_fixed_518_byte_reader_decodes_every_one
     assert_eq!((starts.len(), decoded), (31, 31));
     println!("bits: 31 headers 4800 bits apart; the 518-byte reader decoded 31 of 31");
 }
+
+#[test]
+fn remote_udp_targets_need_the_opt_in_and_loopback_stays_the_default() {
+    use sondetwin::downlink::params::{DownlinkParams, UdpOutputs};
+    use sondetwin::output::udp::GroundStationFeeds;
+    let mut udp = UdpOutputs::default();
+    assert!(!udp.allow_remote, "loopback only by default");
+    // A documentation address (TEST-NET-1): the feed is only opened, nothing is sent.
+    udp.decoder_json.address = "192.0.2.10:50000".into();
+    let e = GroundStationFeeds::new(&udp).unwrap_err().to_string();
+    assert!(e.contains("allow_remote"), "{e}");
+    let mut p = DownlinkParams {
+        udp: udp.clone(),
+        ..DownlinkParams::default()
+    };
+    assert!(
+        p.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("decoder_json")
+    );
+    p.udp.allow_remote = true;
+    p.validate().unwrap();
+    udp.allow_remote = true;
+    let feeds = GroundStationFeeds::new(&udp).unwrap();
+    assert_eq!(feeds.targets().0, Some("192.0.2.10:50000".parse().unwrap()));
+    // With the opt-in a second loopback address works end to end.
+    let rx = UdpSocket::bind("127.0.0.2:0").unwrap();
+    rx.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let feed =
+        sondetwin::output::udp::UdpFeed::with_remote(rx.local_addr().unwrap(), true).unwrap();
+    feed.send(b"{}\n").unwrap();
+    let mut buf = [0u8; 16];
+    assert_eq!(rx.recv(&mut buf).unwrap(), 3);
+    println!(
+        "192.0.2.10 refused without downlink.udp.allow_remote, opened with it; 127.0.0.2 received"
+    );
+}
+
+#[test]
+fn snr_against_distance_follows_the_path_loss_law() {
+    use sondetwin::downlink::gps::Geodetic;
+    use sondetwin::link::{GroundStation, free_space_path_loss_db};
+    let st = GroundStation {
+        latitude_deg: 60.0,
+        longitude_deg: 24.0,
+        altitude_m: 100.0,
+        antenna_height_m: 10.0,
+        ..GroundStation::default()
+    };
+    let f_hz = 402.5e6;
+    let mut worst = 0f64;
+    let mut rows = Vec::new();
+    // A sonde at 20 km altitude moving north from overhead to 300 km out.
+    for km in [1.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 300.0] {
+        let sonde = Geodetic {
+            lat_deg: 60.0 + km / 111.2,
+            lon_deg: 24.0,
+            alt_m: 20_100.0,
+        };
+        let b = st.budget(sonde, 17.8, f_hz);
+        assert!(b.in_view, "{km} km");
+        // Independent expectation: received = EIRP + G − 20 log10(4πd/λ), noise = kTB·F.
+        let lambda = 299_792_458.0 / f_hz;
+        let fspl = 20.0 * (4.0 * std::f64::consts::PI * b.distance_m / lambda).log10();
+        let noise = -174.0 + 10.0 * st.bandwidth_hz.log10() + st.noise_figure_db;
+        let want = 17.8 + st.antenna_gain_dbi - fspl - noise;
+        worst = worst.max((b.snr_db - want).abs());
+        assert!((b.path_loss_db - free_space_path_loss_db(b.distance_m, f_hz)).abs() < 1e-9);
+        rows.push(format!(
+            "{km:>5} km: d {:.1} km, el {:.1}°, FSPL {:.1} dB, Prx {:.1} dBm, SNR {:.1} dB",
+            b.distance_m / 1e3,
+            b.elevation_deg,
+            b.path_loss_db,
+            b.received_dbm,
+            b.snr_db
+        ));
+    }
+    assert!(worst < 1.0, "SNR off the path-loss law by {worst} dB");
+    println!(
+        "SNR vs distance (worst {worst:.2e} dB off the law):\n{}",
+        rows.join("\n")
+    );
+}
+
+#[test]
+fn a_station_10_km_from_launch_loses_the_descending_sonde_at_its_horizon() {
+    use sondetwin::downlink::decoder::Rs41Decoder;
+    use sondetwin::link::{GroundStation, Link, LinkParams, StationTally, horizon_height_m};
+    // The flight on this branch ends at burst, so the descent is synthetic: the ascent's
+    // frames from the twin, then the sonde falling from 30 km while drifting east at 30 m/s,
+    // which carries it beyond the horizon of a station 10 km north of the launch.
+    let frames = twin_frames(&[], 60.0);
+    let site = sondetwin::downlink::gps::Geodetic {
+        lat_deg: 60.8108,
+        lon_deg: 23.4980,
+        alt_m: 104.0,
+    };
+    let station = GroundStation {
+        name: "north".into(),
+        latitude_deg: site.lat_deg + 10_000.0 / 111_200.0,
+        longitude_deg: site.lon_deg,
+        altitude_m: site.alt_m,
+        antenna_height_m: 10.0,
+        ..GroundStation::default()
+    };
+    let params = LinkParams {
+        stations: vec![station.clone()],
+        ..LinkParams::default()
+    };
+    let mut link = Link::new(&params, site, 402.5e6, 1).unwrap();
+    let mut decoder = Rs41Decoder::new();
+    let mut tally = StationTally::default();
+    let template = frames[10].frame.bytes.clone();
+    let (mut lost_at, mut lost_east) = (None, 0.0);
+    // 30 km down to the ground at 10 m/s, from 150 km east of the launch moving east.
+    for k in 0..3000 {
+        let t = k as f64;
+        let (east, up) = (150_000.0 + 30.0 * t, 30_000.0 - 10.0 * t);
+        let got = link.receive(&template, [east, 0.0, up]).remove(0);
+        let decoded = match &got.reception {
+            sondetwin::link::Reception::Heard { on_air, .. } => {
+                decoder.decode_on_air(on_air).is_ok()
+            }
+            sondetwin::link::Reception::NotInView => false,
+        };
+        tally.count(t, &got, decoded);
+        if !decoded && lost_at.is_none() {
+            lost_at = Some(up);
+            lost_east = east;
+        }
+    }
+    let lost_alt = lost_at.expect("never lost");
+    // The horizon formula at the ground distance from the station where it was lost.
+    let ground = (lost_east.powi(2) + 10_000f64.powi(2)).sqrt();
+    let formula = horizon_height_m(ground, 10.0);
+    let err = (lost_alt - formula).abs() / formula;
+    assert!(
+        err < 0.2,
+        "lost at {lost_alt:.0} m, horizon formula {formula:.0} m"
+    );
+    println!(
+        "station 10 km from launch: lost the descending sonde at {lost_alt:.0} m, {:.0} km away; \
+         4/3-Earth horizon formula {formula:.0} m ({:.1} % off); frames: {} clean, {} repaired, \
+         {} undecodable, {} below the horizon",
+        ground / 1e3,
+        err * 100.0,
+        tally.clean,
+        tally.repaired,
+        tally.undecodable,
+        tally.not_in_view
+    );
+}

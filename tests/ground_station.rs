@@ -829,3 +829,43 @@ fn a_station_10_km_from_launch_loses_the_descending_sonde_at_its_horizon() {
         tally.not_in_view
     );
 }
+
+#[test]
+fn frames_holds_what_the_chosen_station_heard() {
+    let dir = tempfile::tempdir().unwrap();
+    // The default flight with two stations: one 10 km north, one 400 km north (the sonde
+    // near the ground is far below its horizon).
+    let mut yaml = std::fs::read_to_string(default_config()).unwrap();
+    yaml.push_str(
+        "    link:\n      stations:\n\
+         \x20       - {name: near, latitude_deg: 60.9007, longitude_deg: 23.498, altitude_m: 100.0}\n\
+         \x20       - {name: far, latitude_deg: 64.41, longitude_deg: 23.498, altitude_m: 100.0}\n",
+    );
+    let cfg = dir.path().join("two-stations.yaml");
+    std::fs::write(&cfg, yaml).unwrap();
+    let run = |station: &str| {
+        let out = dir.path().join(format!("{station}.txt"));
+        let o = sondetwin(&[
+            "frames",
+            cfg.to_str().unwrap(),
+            "--format",
+            "rawhex",
+            "--out",
+            out.to_str().unwrap(),
+            "--duration",
+            "30",
+            "--station",
+            station,
+        ]);
+        let lines = std::fs::read_to_string(&out).unwrap().lines().count();
+        (lines, String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (near, report) = run("near");
+    let (far, _) = run("far");
+    assert_eq!((near, far), (31, 0), "{report}");
+    assert!(report.contains("station near: 31 frames clean"), "{report}");
+    assert!(
+        report.contains("station far: 0 frames clean") && report.contains("31 below the horizon")
+    );
+    println!("{}", report.trim());
+}

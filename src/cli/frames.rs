@@ -11,6 +11,7 @@ use super::FrameFormat;
 use crate::config;
 use crate::downlink::formats::{BitEncoding, frame_second_bits, rawhex_line, xorhex_line};
 use crate::downlink::fsk::{FskParams, modulate, write_wav};
+use crate::link::{Link, Reception, StationTally};
 use crate::twin::Output;
 
 /// `--bit-encoding` values.
@@ -45,6 +46,11 @@ pub struct FramesArgs {
     /// White noise added to the audio, as rms relative to full scale (wav only; default 0).
     #[arg(long, value_name = "RMS", default_value_t = 0.0)]
     pub noise: f64,
+    /// The ground station (a `link.stations` name) whose reception the file holds: frames
+    /// below its horizon or too weak to decode are left out, weak ones keep the byte errors
+    /// the receiver made (default: the first station; none configured: every frame clean).
+    #[arg(long, value_name = "NAME")]
+    pub station: Option<String>,
     /// Override a launch-config key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -67,6 +73,30 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
         args.noise
     );
     let mut twin = super::simulate::build_twin(&loaded, super::simulate::now_unix_s())?;
+    let c = &loaded.config;
+    let site = crate::downlink::gps::Geodetic {
+        lat_deg: c.launch.latitude_deg,
+        lon_deg: c.launch.longitude_deg,
+        alt_m: c.launch.altitude_m,
+    };
+    let mut link = Link::new(&c.link, site, c.downlink.tx_frequency_mhz * 1e6, c.seed);
+    let station = match (&link, &args.station) {
+        (None, Some(name)) => anyhow::bail!("--station {name}: the config has no link.stations"),
+        (None, None) => None,
+        (Some(l), name) => {
+            let names: Vec<&str> = l.stations().map(|s| s.name.as_str()).collect();
+            let i = match name {
+                Some(n) => names.iter().position(|s| s == n).with_context(|| {
+                    format!("--station {n}: not in link.stations ({})", names.join(", "))
+                })?,
+                None => 0,
+            };
+            Some(i)
+        }
+    };
+    let mut tallies =
+        vec![StationTally::default(); link.as_ref().map_or(0, |l| l.stations().count())];
+    let mut decoders = vec![crate::downlink::decoder::Rs41Decoder::new(); tallies.len()];
     let mut frames = Vec::new();
     super::simulate::fly(
         &mut twin,
@@ -74,12 +104,51 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
         true,
         &mut Vec::new().into_iter().peekable(),
         |o| {
-            if let Output::Frame(f) = o {
+            let Output::Frame(f) = o else {
+                return Ok(());
+            };
+            let Some(link) = link.as_mut() else {
                 frames.push(f.frame.bytes.clone());
+                return Ok(());
+            };
+            for (i, got) in link
+                .receive(&f.frame.bytes, f.truth.position_enu_m)
+                .into_iter()
+                .enumerate()
+            {
+                let heard = match &got.reception {
+                    Reception::Heard { on_air, .. } => Some(on_air.clone()),
+                    Reception::NotInView => None,
+                };
+                let decoded = heard
+                    .as_ref()
+                    .is_some_and(|b| decoders[i].decode_on_air(b).is_ok());
+                tallies[i].count(f.t_s, &got, decoded);
+                if Some(i) == station && decoded {
+                    let mut bytes = heard.expect("decoded frames were heard");
+                    crate::downlink::scramble::xor_mask(&mut bytes);
+                    frames.push(bytes);
+                }
             }
             Ok(())
         },
     )?;
+    if let Some(l) = &link {
+        for (s, t) in l.stations().zip(&tallies) {
+            eprintln!(
+                "station {}: {} frames clean, {} repaired by Reed-Solomon, {} lost ({} undecodable, {} below the horizon){}",
+                s.name,
+                t.clean,
+                t.repaired,
+                t.lost(),
+                t.undecodable,
+                t.not_in_view,
+                t.lost_since_t_s
+                    .map(|t| format!("; lost the sonde at t = {t:.0} s"))
+                    .unwrap_or_default()
+            );
+        }
+    }
     let file = std::fs::File::create(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut w = std::io::BufWriter::new(file);

@@ -182,7 +182,7 @@ pub async fn run(
         None => None,
     };
     let tuned_khz = (loaded.config.downlink.tx_frequency_mhz * 1000.0).round() as u32;
-    let feeds = GroundStationFeeds::new(&loaded.config.downlink.udp)?.with_summary_context(
+    let mut feeds = GroundStationFeeds::new(&loaded.config.downlink.udp)?.with_summary_context(
         crate::output::udp::SummaryContext {
             station: loaded.config.downlink.udp.station.clone(),
             freq_khz: Some(tuned_khz),
@@ -207,6 +207,7 @@ pub async fn run(
         (crate::downlink::params::FrameTime::Simulation, _) => {}
     }
     let launch_ns = twin.setup().launch_utc_ns;
+    let site = twin.setup().site;
     let counters = Arc::new(Counters::default());
     let (out_tx, mut out_rx) = mpsc::channel::<(Option<Instant>, Vec<Item>)>(OUTPUT_QUEUE_DEPTH);
     let flight_thread = {
@@ -232,6 +233,12 @@ pub async fn run(
         frames: 0,
     };
     let mut decoder = Rs41Decoder::new().with_frequency_khz(tuned_khz);
+    let mut link = crate::link::Link::new(
+        &loaded.config.link,
+        site,
+        loaded.config.downlink.tx_frequency_mhz * 1e6,
+        loaded.config.seed,
+    );
     let mut lateness_s = Vec::new();
     while let Some((deadline, batch)) = out_rx.recv().await {
         let had_frame = batch
@@ -242,7 +249,26 @@ pub async fn run(
                 Item::Output(o) => {
                     if let Output::Frame(f) = &o {
                         sink.frames += 1;
-                        if let Ok(d) = decoder.decode(&f.frame.bytes) {
+                        // With ground stations the feeds carry what the first one heard.
+                        let heard = match link.as_mut() {
+                            None => Some(f.frame.bytes.clone()),
+                            Some(l) => {
+                                let got = l.receive(&f.frame.bytes, f.truth.position_enu_m);
+                                let first = &got[0];
+                                feeds.set_snr_db(
+                                    Some(first.budget.snr_db).filter(|s| s.is_finite()),
+                                );
+                                match &first.reception {
+                                    crate::link::Reception::Heard { on_air, .. } => {
+                                        let mut b = on_air.clone();
+                                        crate::downlink::scramble::xor_mask(&mut b);
+                                        Some(b)
+                                    }
+                                    crate::link::Reception::NotInView => None,
+                                }
+                            }
+                        };
+                        if let Some(Ok(d)) = heard.map(|b| decoder.decode(&b)) {
                             if let Some(json) = d.json {
                                 if let Err(e) = feeds.send(&json) {
                                     tracing::debug!("UDP feed: {e}");

@@ -869,3 +869,72 @@ fn frames_holds_what_the_chosen_station_heard() {
     );
     println!("{}", report.trim());
 }
+
+#[test]
+fn battery_satellites_and_the_burst_kill_countdown_vary_as_on_a_real_sonde() {
+    use sondetwin::downlink::decoder::Rs41Decoder;
+    use sondetwin::downlink::encoder::{Rs41Encoder, SondeTruth};
+    use sondetwin::downlink::params::DownlinkParams;
+    let site = sondetwin::downlink::gps::Geodetic {
+        lat_deg: 60.8,
+        lon_deg: 23.5,
+        alt_m: 100.0,
+    };
+    let mut enc = Rs41Encoder::new(DownlinkParams::default(), site, 1).unwrap();
+    let mut dec = Rs41Decoder::new();
+    let (mut batt, mut sats, mut bt) = (Vec::new(), Vec::new(), Vec::new());
+    // Two hours of a synthetic ascent at 5 m/s; the air cools 6.5 K/km to −56.5 °C.
+    for k in 0..7200i64 {
+        let z = 5.0 * k as f64;
+        let truth = SondeTruth {
+            utc_ns: 1_800_000_000_000_000_000 + k * 1_000_000_000,
+            position_enu_m: [0.5 * z, 0.2 * z, z],
+            velocity_enu_mps: [2.5, 1.0, 5.0],
+            temperature_k: (288.15 - 0.0065 * z).max(216.65),
+            pressure_pa: 101_325.0 * (-z / 7400.0).exp(),
+            in_flight: k > 0,
+            descending: false,
+            xdata: None,
+        };
+        let frame = enc.encode(&truth).unwrap();
+        let json = dec.decode(&frame.bytes).unwrap().json.unwrap();
+        batt.push(json.batt);
+        sats.push(json.sats);
+        bt.push(json.bt);
+    }
+    let (bmin, bmax) = batt
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    assert!(bmax - bmin >= 0.2, "battery {bmin}..{bmax} V");
+    assert!(batt[7199] < batt[0], "the battery does not discharge");
+    assert!(
+        sats.iter().all(|&s| s >= 4),
+        "a fix with fewer than 4 satellites"
+    );
+    let mut distinct = sats.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert!(distinct.len() >= 3, "satellites {distinct:?}");
+    // The countdown: known from frame 0x32 on, one second less per second of flight.
+    let known: Vec<(usize, u16)> = bt
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(_, b)| b != 0xFFFF)
+        .collect();
+    assert!(known.len() > 7000);
+    for w in known.windows(2) {
+        let ((i, a), (j, b)) = (w[0], w[1]);
+        assert!(b <= a, "countdown went up at frame {j}");
+        if (j - i) == 1 && j % 51 == 0x32 {
+            assert!(i64::from(a) - i64::from(b) <= 51);
+        }
+    }
+    let (first, last) = (known[0], known[known.len() - 1]);
+    assert!((i64::from(first.1) - i64::from(last.1) - (last.0 - first.0) as i64).abs() <= 51);
+    println!(
+        "battery {bmin:.1}..{bmax:.1} V (start {:.1}, end {:.1}); satellites {distinct:?}; \
+         burst-kill countdown {} s at frame {} → {} s at frame {}",
+        batt[0], batt[7199], first.1, first.0, last.1, last.0
+    );
+}

@@ -163,6 +163,20 @@ impl Rs41Encoder {
         })
     }
 
+    /// Calibration fragment `index` as sent now: fragment 0x32 carries the burst-kill
+    /// countdown (outside the array's CRC), counting down from launch.
+    fn fragment(&self, index: usize, in_flight: bool, elapsed_s: f64) -> [u8; 16] {
+        let mut f = self.calibration.fragment(index);
+        if index == calibration::offset::BURST_TIMER / calibration::FRAGMENT_LEN {
+            let countdown = match self.params.burst_kill_timer_s {
+                Some(total) if in_flight => (f64::from(total) - elapsed_s).max(0.0) as u16,
+                _ => 0xFFFF,
+            };
+            f[..2].copy_from_slice(&countdown.to_le_bytes());
+        }
+        f
+    }
+
     /// The serial the sonde sends (`auto` resolved).
     pub fn serial(&self) -> &str {
         &self.params.serial
@@ -217,7 +231,9 @@ impl Rs41Encoder {
         let first = *self.first_utc_ns.get_or_insert(utc_ns);
         let elapsed_s = (utc_ns - first) as f64 * 1e-9;
         let b = &self.params.battery;
-        let battery_v = (b.start_v - b.sag_v_per_h * elapsed_s / 3600.0).max(b.min_v);
+        let battery_c = truth.temperature_k - 273.15 + 20.0;
+        let cold = b.cold_v_per_k * (b.cold_below_c - battery_c).max(0.0);
+        let battery_v = (b.start_v - b.sag_v_per_h * elapsed_s / 3600.0 - cold).max(b.min_v);
         let battery_dv = (battery_v * 10.0).round().clamp(0.0, 255.0) as u8;
 
         let truth_geo = gps::local_to_geodetic(self.site, truth.position_enu_m);
@@ -276,19 +292,22 @@ impl Rs41Encoder {
             tx_power: self.params.tx_power,
             max_subframe: (FRAGMENTS - 1) as u8,
             subframe: subframe as u8,
-            fragment: self.calibration.fragment(subframe),
+            fragment: self.fragment(subframe, truth.in_flight, elapsed_s),
         };
         let g = &self.params.gps;
         let gps_time = GpsTime::from_utc_ns(utc_ns);
+        let (used, pdop) = g.constellation(elapsed_s);
         let mut slots = [[0u8; 2]; 12];
         for (k, s) in slots.iter_mut().take(usize::from(g.satellites)).enumerate() {
-            *s = [(2 * k + 1) as u8, 0x5E];
+            // Tracked satellites beyond the ones used show a weaker quality.
+            let quality = if k < usize::from(used) { 0x5E } else { 0x27 };
+            *s = [(2 * k + 1) as u8, quality];
         }
         let gps_pos = GpsPos {
             fix,
-            satellites: g.satellites,
+            satellites: used,
             speed_accuracy_dmps: (g.speed_accuracy_mps * 10.0).round().clamp(0.0, 255.0) as u8,
-            pdop_x10: (g.pdop * 10.0).round().clamp(0.0, 255.0) as u8,
+            pdop_x10: (pdop * 10.0).round().clamp(0.0, 255.0) as u8,
         };
 
         let kind = if self.params.extended_frames {

@@ -201,6 +201,25 @@ pub struct GpsParams {
     pub pdop: f64,
     /// Reported speed accuracy, m/s (default `0.3`; sent in steps of 0.1 m/s).
     pub speed_accuracy_mps: f64,
+    /// Let satellites rise and set (default `true`): the count used dips by up to 3 below
+    /// `satellites` (never under 5) over minutes, and pDOP grows as √(satellites/used).
+    pub satellites_vary: bool,
+}
+
+impl GpsParams {
+    /// Satellites used and pDOP `elapsed_s` after the first fix. Deterministic in time: two
+    /// slow incommensurate cycles stand for the sky's geometry changing.
+    pub fn constellation(&self, elapsed_s: f64) -> (u8, f64) {
+        if !self.satellites_vary || self.satellites <= 5 {
+            return (self.satellites, self.pdop);
+        }
+        let tau = std::f64::consts::TAU;
+        let wave = (tau * elapsed_s / 1100.0).sin() * (tau * elapsed_s / 370.0 + 0.7).cos();
+        let dips = (1.5 + 1.5 * wave).round().clamp(0.0, 3.0) as u8;
+        let used = self.satellites.saturating_sub(dips).max(5);
+        let pdop = self.pdop * (f64::from(self.satellites) / f64::from(used)).sqrt();
+        (used, pdop)
+    }
 }
 
 impl Default for GpsParams {
@@ -212,6 +231,7 @@ impl Default for GpsParams {
             satellites: 10,
             pdop: 1.5,
             speed_accuracy_mps: 0.3,
+            satellites_vary: true,
         }
     }
 }

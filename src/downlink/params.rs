@@ -58,6 +58,11 @@ pub struct BatteryParams {
     pub min_v: f64,
     /// Voltage below which the battery-low flag (bit 12) is set, V (default `2.5`).
     pub low_v: f64,
+    /// Drop per kelvin of the battery below `cold_below_c`, V/K (default `0.004`): cold
+    /// cells lose voltage. The battery sits inside the sonde, taken as 20 K above the air.
+    pub cold_v_per_k: f64,
+    /// Battery temperature below which the cold drop applies, °C (default `0.0`).
+    pub cold_below_c: f64,
 }
 
 impl Default for BatteryParams {
@@ -67,6 +72,8 @@ impl Default for BatteryParams {
             sag_v_per_h: 0.1,
             min_v: 2.4,
             low_v: 2.5,
+            cold_v_per_k: 0.004,
+            cold_below_c: 0.0,
         }
     }
 }
@@ -248,6 +255,9 @@ pub struct DownlinkParams {
     /// Put the caller's XDATA text into extended frames (default `false`, so standard
     /// decoders see a standard sonde).
     pub xdata: bool,
+    /// Burst-kill timer, s (default `30600`, 8.5 h): the countdown the sonde sends in
+    /// calibration fragment 0x32, from launch on (`0xFFFF` before launch and with `none`).
+    pub burst_kill_timer_s: Option<u16>,
     /// GPS receiver model.
     pub gps: GpsParams,
     /// PTU sensor model.
@@ -275,6 +285,7 @@ impl Default for DownlinkParams {
             battery: BatteryParams::default(),
             extended_frames: false,
             xdata: false,
+            burst_kill_timer_s: Some(30_600),
             gps: GpsParams::default(),
             ptu: PtuParams::default(),
             seed: None,
@@ -363,6 +374,18 @@ impl DownlinkParams {
             "must be in 0..=start_v",
         )?;
         range("battery.low_v", b.low_v, b.low_v >= 0.0, "must be >= 0")?;
+        range(
+            "battery.cold_v_per_k",
+            b.cold_v_per_k,
+            b.cold_v_per_k >= 0.0,
+            "must be >= 0",
+        )?;
+        range(
+            "battery.cold_below_c",
+            b.cold_below_c,
+            true,
+            "must be finite",
+        )?;
         range(
             "tx_power",
             f64::from(self.tx_power),

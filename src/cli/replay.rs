@@ -59,12 +59,16 @@ pub struct ReplayArgs {
     /// Zenoh: a JSON5 config file (replaces the built-in peer config).
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
-    /// Decoder JSON feed destination (loopback).
+    /// Decoder JSON feed destination (loopback unless `--allow-remote`).
     #[arg(long, default_value = "127.0.0.1:50000", value_name = "ADDR")]
     pub udp_json: String,
-    /// PAYLOAD_SUMMARY feed destination (loopback).
+    /// PAYLOAD_SUMMARY feed destination (loopback unless `--allow-remote`).
     #[arg(long, default_value = "127.0.0.1:55673", value_name = "ADDR")]
     pub udp_summary: String,
+    /// Let the UDP feeds go to addresses that are not loopback (a station on another
+    /// computer); warned at start, objects still carry `"dev": true`.
+    #[arg(long)]
+    pub allow_remote: bool,
     /// Do not send decoder JSON.
     #[arg(long)]
     pub no_udp_json: bool,
@@ -110,6 +114,7 @@ pub fn run(args: ReplayArgs, ros_args: RosArgs) -> anyhow::Result<ExitCode> {
     udp.decoder_json.address = args.udp_json.clone();
     udp.payload_summary.enabled = !args.no_udp_summary;
     udp.payload_summary.address = args.udp_summary.clone();
+    udp.allow_remote = args.allow_remote;
     let feeds = if args.no_udp_json && args.no_udp_summary {
         None
     } else {

@@ -10,6 +10,7 @@ mod fidelity;
 mod flight_validation;
 mod fsk;
 mod fuzz;
+mod ground_station;
 mod interop_dds;
 mod interop_hashes;
 mod interop_peers;

@@ -25,5 +25,5 @@ radiosonde_twin:
       speed: "1.0"               # real time; a factor (10, 100) or max
     transports:
       dds: {enabled: true, localhost_only: true}
-      zenoh: {enabled: true, listen_port: 7447}
+      zenoh: {enabled: true}   # router on 7447 if one runs, else hosts 7447
     record: {enabled: true, dir: runs, flush_interval_s: 5.0}

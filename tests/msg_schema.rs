@@ -5,7 +5,8 @@ use serde_reflection::{ContainerFormat, Format, Registry as Traced, Tracer, Trac
 use sondetwin::msg::definition::{Arity, BaseType, Primitive};
 use sondetwin::msg::{
     FlightEvent, FlightState, Registry, RosMessage, Rs41Frame, Telemetry, WindField,
-    builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs,
+    builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs, tf2_msgs,
+    visualization_msgs,
 };
 
 /// RIHS01 values published for ROS 2 Jazzy (from `shared/reference/ros2-zenoh-mcap.md`).
@@ -243,6 +244,40 @@ macro_rules! all_messages {
             (FlightState::TYPE_NAME, $f::<FlightState>()),
             (FlightEvent::TYPE_NAME, $f::<FlightEvent>()),
             (WindField::TYPE_NAME, $f::<WindField>()),
+            (
+                builtin_interfaces::Duration::TYPE_NAME,
+                $f::<builtin_interfaces::Duration>(),
+            ),
+            (std_msgs::ColorRGBA::TYPE_NAME, $f::<std_msgs::ColorRGBA>()),
+            (
+                geometry_msgs::Transform::TYPE_NAME,
+                $f::<geometry_msgs::Transform>(),
+            ),
+            (
+                geometry_msgs::TransformStamped::TYPE_NAME,
+                $f::<geometry_msgs::TransformStamped>(),
+            ),
+            (
+                sensor_msgs::CompressedImage::TYPE_NAME,
+                $f::<sensor_msgs::CompressedImage>(),
+            ),
+            (tf2_msgs::TFMessage::TYPE_NAME, $f::<tf2_msgs::TFMessage>()),
+            (
+                visualization_msgs::UVCoordinate::TYPE_NAME,
+                $f::<visualization_msgs::UVCoordinate>(),
+            ),
+            (
+                visualization_msgs::MeshFile::TYPE_NAME,
+                $f::<visualization_msgs::MeshFile>(),
+            ),
+            (
+                visualization_msgs::Marker::TYPE_NAME,
+                $f::<visualization_msgs::Marker>(),
+            ),
+            (
+                visualization_msgs::MarkerArray::TYPE_NAME,
+                $f::<visualization_msgs::MarkerArray>(),
+            ),
         ]
     };
 }

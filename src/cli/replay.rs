@@ -50,9 +50,10 @@ pub struct ReplayArgs {
     /// Do not publish over Zenoh.
     #[arg(long)]
     pub no_zenoh: bool,
-    /// Zenoh: TCP port to listen on, on 127.0.0.1.
-    #[arg(long, default_value_t = 7447, value_name = "PORT")]
-    pub zenoh_port: u16,
+    /// Zenoh: TCP port to listen on, on 127.0.0.1 (default: as `run`, a router on 7447 if
+    /// one answers, else listen on 7447).
+    #[arg(long, value_name = "PORT")]
+    pub zenoh_port: Option<u16>,
     /// Zenoh: a router or peer endpoint to connect to (e.g. `tcp/127.0.0.1:7447`).
     #[arg(long, value_name = "ENDPOINT")]
     pub zenoh_connect: Option<String>,
@@ -128,7 +129,7 @@ pub fn run(args: ReplayArgs, ros_args: RosArgs) -> anyhow::Result<ExitCode> {
         }
         if !args.no_zenoh {
             let options = ZenohOptions {
-                listen_port: Some(args.zenoh_port),
+                listen_port: args.zenoh_port,
                 router: args.zenoh_connect.clone(),
                 config_file: args.zenoh_config.clone(),
                 ..ZenohOptions::default()

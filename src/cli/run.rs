@@ -1,6 +1,6 @@
 //! `sondetwin run`: the long-running node on ROS 2 (DDS and Zenoh), in real or accelerated time.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -31,7 +31,8 @@ pub struct RunArgs {
     /// Stop after this many seconds of simulated time (default: fly to burst).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// Record to this MCAP file (default: runs/SERIAL-LAUNCHTIME.mcap).
+    /// Record to this MCAP file (default: runs/NAMESPACE-SERIAL-STARTTIME.mcap, the time to
+    /// the millisecond); a taken name gets a suffix (-2, -3, …), never overwritten.
     #[arg(long, value_name = "FILE", conflicts_with = "no_record")]
     pub record: Option<PathBuf>,
     /// Do not record.
@@ -43,7 +44,8 @@ pub struct RunArgs {
     /// Switch Zenoh off.
     #[arg(long)]
     pub no_zenoh: bool,
-    /// Port of the in-process Zenoh peer on 127.0.0.1 (0 = any free port).
+    /// Port of the in-process Zenoh peer on 127.0.0.1, connecting nowhere (0 = any free port;
+    /// default: a router on 7447 if one answers, else listen on 7447).
     #[arg(long, value_name = "PORT")]
     pub zenoh_port: Option<u16>,
     /// Override a launch-config key, e.g. --set flight.solver.dt_s=0.05 (repeatable).
@@ -111,9 +113,15 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
         None
     } else {
         Some(args.record.clone().unwrap_or_else(|| {
-            let launch = chrono::DateTime::from_timestamp_nanos(twin.setup().launch_utc_ns)
-                .format("%Y%m%dT%H%M%SZ");
-            PathBuf::from(&c.record.dir).join(format!("{}-{launch}.mcap", c.downlink.serial))
+            let started_ns = chrono::Utc::now()
+                .timestamp_nanos_opt()
+                .unwrap_or(twin.setup().launch_utc_ns);
+            crate::record::naming::default_name(
+                Path::new(&c.record.dir),
+                &identity.namespace,
+                &c.downlink.serial,
+                started_ns,
+            )
         }))
     };
     let dds = (c.transports.dds.enabled && !args.no_dds)

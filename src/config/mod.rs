@@ -75,8 +75,9 @@ impl Default for DdsParams {
 pub struct ZenohParams {
     /// Publish and subscribe over Zenoh in rmw_zenoh's format (default: `true`).
     pub enabled: bool,
-    /// TCP port the in-process peer listens on, on 127.0.0.1 (default: `7447`; `0` = pick a
-    /// free one; `null` = listen nowhere).
+    /// TCP port the in-process peer listens on, on 127.0.0.1, connecting nowhere (`0` = pick
+    /// a free one). Default `null`: like rmw_zenoh, connect to a router on port 7447 when one
+    /// answers there, else listen on 127.0.0.1:7447 (README "Zenoh").
     pub listen_port: Option<u16>,
     /// A router to connect to, e.g. `tcp/192.0.2.7:7447` (default: none).
     pub router: Option<String>,
@@ -89,7 +90,7 @@ impl Default for ZenohParams {
     fn default() -> Self {
         Self {
             enabled: true,
-            listen_port: Some(7447),
+            listen_port: None,
             router: None,
             config_file: None,
         }
@@ -112,7 +113,8 @@ pub struct TransportParams {
 pub struct RecordParams {
     /// Record every run (default: `true`); `--no-record` wins.
     pub enabled: bool,
-    /// Folder of `<serial>-<launch time>.mcap` files (default: `runs`); `--record FILE` wins.
+    /// Folder of `<namespace>-<serial>-<start time, ms>.mcap` files, each created exclusively
+    /// (default: `runs`); `--record FILE` wins.
     pub dir: String,
     /// Wall-clock seconds between flushes, which bound what a crash can lose (default: `5.0`,
     /// at most `10`).

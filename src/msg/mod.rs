@@ -5,11 +5,13 @@ pub mod cdr;
 pub mod definition;
 pub mod radiosonde;
 pub mod registry;
+pub mod scene;
 pub mod standard;
 
 pub use cdr::CdrError;
 pub use radiosonde::{FlightEvent, FlightState, Rs41Frame, Telemetry, WindField, WindFieldError};
 pub use registry::Registry;
+pub use scene::{tf2_msgs, visualization_msgs};
 pub use standard::{builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs};
 
 use serde::Serialize;

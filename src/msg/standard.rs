@@ -33,6 +33,13 @@ pub mod builtin_interfaces {
             i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
         }
     }
+
+    /// `builtin_interfaces/msg/Duration` (zero: forever, for a marker's lifetime).
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+    pub struct Duration {
+        pub sec: i32,
+        pub nanosec: u32,
+    }
 }
 
 /// `std_msgs`.
@@ -45,6 +52,15 @@ pub mod std_msgs {
     pub struct Header {
         pub stamp: Time,
         pub frame_id: String,
+    }
+
+    /// `std_msgs/msg/ColorRGBA`, each channel 0..1.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct ColorRGBA {
+        pub r: f32,
+        pub g: f32,
+        pub b: f32,
+        pub a: f32,
     }
 }
 
@@ -93,6 +109,21 @@ pub mod geometry_msgs {
     pub struct Pose {
         pub position: Point,
         pub orientation: Quaternion,
+    }
+
+    /// `geometry_msgs/msg/Transform`.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Transform {
+        pub translation: Vector3,
+        pub rotation: Quaternion,
+    }
+
+    /// `geometry_msgs/msg/TransformStamped`: where `child_frame_id` sits in `header.frame_id`.
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct TransformStamped {
+        pub header: super::std_msgs::Header,
+        pub child_frame_id: String,
+        pub transform: Transform,
     }
 }
 
@@ -197,6 +228,14 @@ pub mod sensor_msgs {
         pub relative_humidity: f64,
         pub variance: f64,
     }
+
+    /// `sensor_msgs/msg/CompressedImage` (only as a marker's empty texture here).
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    pub struct CompressedImage {
+        pub header: Header,
+        pub format: String,
+        pub data: Vec<u8>,
+    }
 }
 
 ros_message!(builtin_interfaces::Time, "builtin_interfaces/msg/Time");
@@ -214,6 +253,20 @@ ros_message!(sensor_msgs::Temperature, "sensor_msgs/msg/Temperature");
 ros_message!(
     sensor_msgs::RelativeHumidity,
     "sensor_msgs/msg/RelativeHumidity"
+);
+ros_message!(
+    builtin_interfaces::Duration,
+    "builtin_interfaces/msg/Duration"
+);
+ros_message!(std_msgs::ColorRGBA, "std_msgs/msg/ColorRGBA");
+ros_message!(geometry_msgs::Transform, "geometry_msgs/msg/Transform");
+ros_message!(
+    geometry_msgs::TransformStamped,
+    "geometry_msgs/msg/TransformStamped"
+);
+ros_message!(
+    sensor_msgs::CompressedImage,
+    "sensor_msgs/msg/CompressedImage"
 );
 
 #[cfg(test)]

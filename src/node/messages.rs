@@ -88,19 +88,36 @@ pub fn flight_state(s: &StateSample, stamp: Time) -> FlightState {
     }
 }
 
-/// `imu`: the radio's specific force, angular velocity and orientation (covariances unknown:
-/// the first element −1 would mean "not provided", but all three are provided, so zeros).
+/// `imu` after REP-145: in the radio's body frame ([`RADIO_FRAME`]), with the body's
+/// orientation in the launch frame; angular velocity and specific force (what an accelerometer
+/// reads) are rotated from the launch frame into the body. Covariances are all provided (zero),
+/// so none starts with the −1 of "not provided".
 pub fn imu(s: &StateSample, stamp: Time) -> Imu {
     let [x, y, z, w] = s.radio.orientation_xyzw;
     Imu {
-        header: header(stamp, LAUNCH_FRAME),
+        header: header(stamp, RADIO_FRAME),
         orientation: Quaternion { x, y, z, w },
         orientation_covariance: [0.0; 9],
-        angular_velocity: v3(s.radio.angular_velocity_radps),
+        angular_velocity: v3(to_body(
+            s.radio.orientation_xyzw,
+            s.radio.angular_velocity_radps,
+        )),
         angular_velocity_covariance: [0.0; 9],
-        linear_acceleration: v3(s.radio_specific_force_mps2),
+        linear_acceleration: v3(to_body(
+            s.radio.orientation_xyzw,
+            s.radio_specific_force_mps2,
+        )),
         linear_acceleration_covariance: [0.0; 9],
     }
+}
+
+/// A launch-frame vector in the frame of a body whose orientation (body to launch frame) is
+/// `xyzw`.
+pub fn to_body(xyzw: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+    let [x, y, z, w] = xyzw;
+    let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+    let b = q.inverse_transform_vector(&nalgebra::Vector3::from(v));
+    [b.x, b.y, b.z]
 }
 
 /// `telemetry`: what the frame carries.

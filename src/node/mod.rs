@@ -4,4 +4,5 @@
 pub mod messages;
 pub mod pacing;
 pub mod run;
+pub mod scene;
 pub mod topics;

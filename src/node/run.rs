@@ -129,9 +129,10 @@ pub async fn run(
     if let Some(z) = &options.zenoh {
         let t = ZenohTransport::open(identity.clone(), z).await?;
         tracing::info!(
-            "zenoh: session {} (rmw_zenoh format, domain {})",
+            "zenoh: session {} (rmw_zenoh format, domain {}){}",
             t.zid(),
-            identity.domain_id
+            identity.domain_id,
+            t.rendezvous()
         );
         transports.zenoh = Some(t);
     }
@@ -164,7 +165,7 @@ pub async fn run(
                 .zip(&names)
                 .map(|(t, n)| t.channel_spec(n))
                 .collect();
-            let rec = Recorder::start(
+            let rec = Recorder::start_exclusive(
                 path,
                 &specs,
                 RecorderOptions {
@@ -176,7 +177,7 @@ pub async fn run(
                 "sondetwin",
                 crate::cli::simulate::run_metadata(&loaded, &twin),
             );
-            tracing::info!("recording to {}", path.display());
+            tracing::info!("recording to {}", rec.path().display());
             Some(rec)
         }
         None => None,
@@ -307,6 +308,11 @@ fn advertise_all(t: &mut Transports) -> anyhow::Result<()> {
     t.advertise::<FlightState>(Topic::State.name(), Topic::State.qos())?;
     t.advertise::<FlightEvent>(Topic::Events.name(), Topic::Events.qos())?;
     t.advertise::<Clock>(Topic::Clock.name(), Topic::Clock.qos())?;
+    use crate::msg::tf2_msgs::TFMessage;
+    use crate::msg::visualization_msgs::MarkerArray;
+    t.advertise::<TFMessage>(Topic::Tf.name(), Topic::Tf.qos())?;
+    t.advertise::<TFMessage>(Topic::TfStatic.name(), Topic::TfStatic.qos())?;
+    t.advertise::<MarkerArray>(Topic::Markers.name(), Topic::Markers.qos())?;
     Ok(())
 }
 

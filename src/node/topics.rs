@@ -5,8 +5,11 @@ use std::collections::BTreeMap;
 use crate::msg::RosMessage;
 use crate::msg::rosgraph_msgs::Clock;
 use crate::msg::sensor_msgs::{FluidPressure, Imu, NavSatFix, RelativeHumidity, Temperature};
+use crate::msg::tf2_msgs::TFMessage;
+use crate::msg::visualization_msgs::MarkerArray;
 use crate::msg::{FlightEvent, FlightState, Rs41Frame, Telemetry, WindField};
 use crate::node::messages as m;
+use crate::node::scene;
 use crate::record::ChannelSpec;
 use crate::transport::QosKind;
 use crate::twin::Output;
@@ -35,6 +38,12 @@ pub enum Topic {
     Events,
     /// `/clock`.
     Clock,
+    /// `/tf`: the bodies and line nodes of the train in the launch frame.
+    Tf,
+    /// `/tf_static`: the launch frame in the map frame (latched).
+    TfStatic,
+    /// `markers`: the train and its track, for a 3D view.
+    Markers,
     /// `wind_field` (subscribed; recorded as received).
     WindField,
     /// `wind_field/rejected` (recorded only): wind fields that failed validation. Bytes that
@@ -44,7 +53,7 @@ pub enum Topic {
 
 impl Topic {
     /// All topics, in a fixed order (the recording's channel order).
-    pub const ALL: [Topic; 12] = [
+    pub const ALL: [Topic; 15] = [
         Topic::Telemetry,
         Topic::Fix,
         Topic::Imu,
@@ -57,6 +66,9 @@ impl Topic {
         Topic::Clock,
         Topic::WindField,
         Topic::WindFieldRejected,
+        Topic::Tf,
+        Topic::TfStatic,
+        Topic::Markers,
     ];
 
     /// The name as declared (relative unless it starts with `/`).
@@ -72,6 +84,9 @@ impl Topic {
             Topic::State => "state",
             Topic::Events => "events",
             Topic::Clock => "/clock",
+            Topic::Tf => "/tf",
+            Topic::TfStatic => "/tf_static",
+            Topic::Markers => "markers",
             Topic::WindField => "wind_field",
             Topic::WindFieldRejected => "wind_field/rejected",
         }
@@ -86,6 +101,8 @@ impl Topic {
             | Topic::WindField
             | Topic::WindFieldRejected => QosKind::Reliable,
             Topic::Clock => QosKind::Clock,
+            Topic::TfStatic => QosKind::Latched,
+            Topic::Tf | Topic::Markers => QosKind::Reliable,
             _ => QosKind::SensorData,
         }
     }
@@ -103,6 +120,8 @@ impl Topic {
             Topic::State => FlightState::TYPE_NAME,
             Topic::Events => FlightEvent::TYPE_NAME,
             Topic::Clock => Clock::TYPE_NAME,
+            Topic::Tf | Topic::TfStatic => TFMessage::TYPE_NAME,
+            Topic::Markers => MarkerArray::TYPE_NAME,
             Topic::WindField | Topic::WindFieldRejected => WindField::TYPE_NAME,
         }
     }
@@ -144,7 +163,8 @@ pub trait MessageSink {
     fn put<M: RosMessage>(&mut self, topic: Topic, stamp_ns: i64, message: &M);
 }
 
-/// Turns one twin output into its messages. State samples also tick `/clock`.
+/// Turns one twin output into its messages. State samples also tick `/clock` and move the
+/// scene (`/tf`, `markers`); the launch sends `/tf_static`.
 pub fn emit(output: &Output, launch_utc_ns: i64, sink: &mut impl MessageSink) {
     let t_s = output.t_s();
     let ns = m::sim_utc_ns(launch_utc_ns, t_s);
@@ -154,6 +174,8 @@ pub fn emit(output: &Output, launch_utc_ns: i64, sink: &mut impl MessageSink) {
             sink.put(Topic::Clock, ns, &m::clock(stamp));
             sink.put(Topic::State, ns, &m::flight_state(s, stamp));
             sink.put(Topic::Imu, ns, &m::imu(s, stamp));
+            sink.put(Topic::Tf, ns, &scene::tf(s, stamp));
+            sink.put(Topic::Markers, ns, &scene::markers(s, stamp));
         }
         Output::Frame(f) => {
             sink.put(Topic::Telemetry, ns, &m::telemetry(f, stamp));
@@ -165,7 +187,12 @@ pub fn emit(output: &Output, launch_utc_ns: i64, sink: &mut impl MessageSink) {
             sink.put(Topic::Humidity, ns, &m::humidity(f, stamp));
             sink.put(Topic::Downlink, ns, &m::rs41_frame(f, stamp));
         }
-        Output::Event { event, .. } => sink.put(Topic::Events, ns, &m::flight_event(event, stamp)),
+        Output::Event { event, .. } => {
+            if matches!(event, crate::twin::Event::Launch) {
+                sink.put(Topic::TfStatic, ns, &scene::tf_static(stamp));
+            }
+            sink.put(Topic::Events, ns, &m::flight_event(event, stamp))
+        }
     }
 }
 

@@ -1,6 +1,7 @@
 //! Recording to MCAP (ROS 2 profile), and reading recordings back for replay and inspection.
 
 pub mod inspect;
+pub mod naming;
 pub mod reader;
 pub mod replay;
 pub mod writer;

@@ -149,6 +149,7 @@ impl RecordHandle {
 pub struct Recorder {
     handle: Option<RecordHandle>,
     thread: JoinHandle<RecordSummary>,
+    path: PathBuf,
 }
 
 impl Recorder {
@@ -163,6 +164,21 @@ impl Recorder {
             source,
         })?;
         Self::start_on(BufWriter::new(file), path, channels, options)
+    }
+
+    /// As [`Recorder::start`], but never over an existing file: a taken name gets a suffix
+    /// ([`super::naming::create_exclusive`]); [`Recorder::path`] tells the name it got.
+    pub fn start_exclusive(
+        path: &Path,
+        channels: &[ChannelSpec],
+        options: RecorderOptions,
+    ) -> Result<Self, RecordError> {
+        let (file, path) =
+            super::naming::create_exclusive(path).map_err(|source| RecordError::Create {
+                path: path.to_owned(),
+                source,
+            })?;
+        Self::start_on(BufWriter::new(file), &path, channels, options)
     }
 
     /// As [`Recorder::start`], on any seekable writer (tests use a file that fails).
@@ -196,14 +212,21 @@ impl Recorder {
         }
         let (tx, rx) = mpsc::sync_channel(RECORD_QUEUE_DEPTH);
         let path = path.to_owned();
+        let thread_path = path.clone();
         let thread = std::thread::Builder::new()
             .name("mcap-writer".into())
-            .spawn(move || write_loop(writer, ids, rx, options.flush_interval, path))
+            .spawn(move || write_loop(writer, ids, rx, options.flush_interval, thread_path))
             .expect("spawn the MCAP writer thread");
         Ok(Self {
             handle: Some(RecordHandle { tx }),
             thread,
+            path,
         })
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
     }
 
     /// A new sender.

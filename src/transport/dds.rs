@@ -1,5 +1,6 @@
 //! ROS 2 over DDS with ros2-client: a participant built here (domain, localhost-only), ROS 2
-//! QoS profiles, `/clock` as `rosgraph_msgs/msg/Clock`, the spinner under tokio.
+//! QoS profiles, `/clock` as `rosgraph_msgs/msg/Clock` only (no ros2-client spinner), readers under
+//! tokio.
 
 use std::any::Any;
 use std::collections::HashMap;
@@ -88,7 +89,11 @@ pub fn qos_profile(kind: QosKind) -> QosProfile {
         } else {
             Reliability::BestEffort
         },
-        durability: Durability::Volatile,
+        durability: if kind.is_transient_local() {
+            Durability::TransientLocal
+        } else {
+            Durability::Volatile
+        },
         history: History::KeepLast {
             depth: kind.depth(),
         },
@@ -131,7 +136,7 @@ pub struct DdsTransport {
 }
 
 impl DdsTransport {
-    /// Builds the participant and the node and starts its spinner. Must run inside a tokio
+    /// Builds the participant and the node (without ros2-client's spinner). Must run inside a tokio
     /// runtime.
     pub fn open(identity: NodeIdentity, options: &DdsOptions) -> Result<Self, TransportError> {
         let mut builder = DomainParticipantBuilder::new(identity.domain_id);
@@ -145,21 +150,24 @@ impl DdsTransport {
             .map_err(|e| dds_error("ROS 2 context", e))?;
         let node_name = NodeName::new(&identity.namespace, &identity.name)
             .map_err(|e| dds_error(format!("node name {}", identity.fully_qualified_name()), e))?;
-        let mut node = context
-            .new_node(node_name, NodeOptions::new().enable_rosout(true))
+        // No spinner: ros2-client's spinner subscribes `/clock` as `builtin_interfaces/Time`,
+        // a second type beside the `rosgraph_msgs/msg/Clock` this node publishes there (every
+        // peer then logs an inconsistent topic). What it would add, parameter services and
+        // graph events, the node does not use; discovery and ros_discovery_info work without.
+        let node = context
+            .new_node(
+                node_name,
+                NodeOptions::new()
+                    .enable_rosout(true)
+                    .start_parameter_services(false),
+            )
             .map_err(|e| dds_error(format!("node {}", identity.fully_qualified_name()), e))?;
-        let spinner = node.spinner().map_err(|e| dds_error("node spinner", e))?;
-        let spin = tokio::spawn(async move {
-            if let Err(e) = spinner.spin().await {
-                tracing::warn!("DDS node spinner stopped: {e}");
-            }
-        });
         Ok(Self {
             context,
             node,
             identity,
             writers: HashMap::new(),
-            tasks: vec![spin],
+            tasks: Vec::new(),
             subscribers: Vec::new(),
             listed_subscriptions: Vec::new(),
             dropped: Arc::new(AtomicU64::new(0)),
@@ -180,7 +188,7 @@ impl DdsTransport {
             .map_err(|e| dds_error(format!("topic {fq_topic}"), e))
     }
 
-    /// Stops the spinner and the readers and drops the node (its writers unregister).
+    /// Stops the readers and drops the node (its writers unregister).
     pub fn close(self) {
         for task in &self.tasks {
             task.abort();

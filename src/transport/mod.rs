@@ -23,6 +23,9 @@ pub enum QosKind {
     SensorData,
     /// Best effort, volatile, keep last 1 (`ClockQoS`): `/clock`.
     Clock,
+    /// Reliable, transient local, keep last 1 (tf2's static broadcaster): `/tf_static`, so
+    /// that a late subscriber still gets the transforms sent once.
+    Latched,
 }
 
 impl QosKind {
@@ -31,20 +34,26 @@ impl QosKind {
         match self {
             Self::Reliable => 10,
             Self::SensorData => 5,
-            Self::Clock => 1,
+            Self::Clock | Self::Latched => 1,
         }
     }
 
     /// Whether the profile is reliable (else best effort).
     pub fn is_reliable(self) -> bool {
-        matches!(self, Self::Reliable)
+        matches!(self, Self::Reliable | Self::Latched)
+    }
+
+    /// Whether late subscribers get the last samples (transient local), else volatile.
+    pub fn is_transient_local(self) -> bool {
+        matches!(self, Self::Latched)
     }
 
     /// The QoS part of an rmw_zenoh liveliness token: only what differs from reliable /
     /// volatile / keep-last, depth always written.
     pub fn rmw_zenoh_string(self) -> String {
         let rel = if self.is_reliable() { "" } else { "2" };
-        format!("{rel}::,{}:,:,:,,", self.depth())
+        let dur = if self.is_transient_local() { "1" } else { "" };
+        format!("{rel}:{dur}:,{}:,:,:,,", self.depth())
     }
 
     /// The `offered_qos_profiles` channel metadata of a ROS 2 MCAP recording (rosbag2's YAML).
@@ -54,8 +63,13 @@ impl QosKind {
         } else {
             "best_effort"
         };
+        let durability = if self.is_transient_local() {
+            "transient_local"
+        } else {
+            "volatile"
+        };
         format!(
-            "- history: keep_last\n  depth: {}\n  reliability: {reliability}\n  durability: volatile\n  \
+            "- history: keep_last\n  depth: {}\n  reliability: {reliability}\n  durability: {durability}\n  \
              deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    \
              nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    \
              nsec: 854775807\n  avoid_ros_namespace_conventions: false\n",
@@ -268,6 +282,7 @@ mod tests {
         assert_eq!(QosKind::Reliable.rmw_zenoh_string(), "::,10:,:,:,,");
         assert_eq!(QosKind::Clock.rmw_zenoh_string(), "2::,1:,:,:,,");
         assert_eq!(QosKind::SensorData.rmw_zenoh_string(), "2::,5:,:,:,,");
+        assert_eq!(QosKind::Latched.rmw_zenoh_string(), ":1:,1:,:,:,,");
     }
 
     #[test]

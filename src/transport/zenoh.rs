@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
 
 use tokio::sync::mpsc;
 use xxhash_rust::xxh3::xxh3_128;
@@ -23,11 +24,15 @@ pub const SESSION_CONFIG_URI_ENV: &str = "ZENOH_SESSION_CONFIG_URI";
 /// Environment variable with `key=json5;key=json5` overrides, as rmw_zenoh reads it.
 pub const CONFIG_OVERRIDE_ENV: &str = "ZENOH_CONFIG_OVERRIDE";
 
+/// The port where rmw_zenoh nodes look for their router (`rmw_zenohd`, `zenohd`).
+pub const ROUTER_PORT: u16 = 7447;
+
 /// How the Zenoh session is set up.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ZenohOptions {
-    /// TCP port to listen on, on 127.0.0.1 only (default: `7447`, where rmw_zenoh nodes look
-    /// for a router); `None` listens nowhere. Ignored when a config file is used.
+    /// TCP port to listen on, on 127.0.0.1 only, and nothing else (`0` = any free port);
+    /// `None` (the default) meets peers the way rmw_zenoh does (see [`Rendezvous`]). Ignored
+    /// when a config file is used.
     pub listen_port: Option<u16>,
     /// A router (`zenohd`, `rmw_zenohd`) to connect to, e.g. `tcp/192.0.2.7:7447`
     /// (default: none).
@@ -41,15 +46,54 @@ pub struct ZenohOptions {
     pub config_override: Option<String>,
 }
 
-impl Default for ZenohOptions {
-    fn default() -> Self {
-        Self {
-            listen_port: Some(7447),
-            router: None,
-            config_file: None,
-            session_config_uri: None,
-            config_override: None,
+/// Where the built-in session (no explicit port, no config file) meets its peers.
+///
+/// rmw_zenoh nodes are peers that connect to `tcp/localhost:7447`, where a router is expected.
+/// The twin does the same when something answers there (a router, or another twin that got
+/// there first) and listens itself on a free loopback port, so that peers it learns of by
+/// gossip can reach it directly. When nothing answers, the twin holds the rendezvous itself:
+/// it listens on 127.0.0.1:7447 so that subscribers configured like rmw_zenoh find it alone,
+/// and a second twin joins it. Either way it never binds a port something else holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Rendezvous {
+    /// Nothing answered on port 7447: listen there (127.0.0.1), connect nowhere.
+    Host,
+    /// This endpoint answered on port 7447: connect to it, listen on a free 127.0.0.1 port.
+    Join(String),
+    /// The caller named where to listen or connect: the built-in config adds nothing.
+    Explicit,
+}
+
+impl std::fmt::Display for Rendezvous {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Host => write!(
+                f,
+                ", listening on tcp/127.0.0.1:{ROUTER_PORT} (no router there)"
+            ),
+            Self::Join(endpoint) => write!(f, ", connected to {endpoint}"),
+            Self::Explicit => Ok(()),
         }
+    }
+}
+
+impl Rendezvous {
+    /// Looks for a listener on port 7447 of the loopback interfaces (200 ms at most each).
+    pub fn probe() -> Self {
+        let candidates = [
+            (std::net::IpAddr::from([127, 0, 0, 1]), "tcp/127.0.0.1"),
+            (
+                std::net::IpAddr::from(std::net::Ipv6Addr::LOCALHOST),
+                "tcp/[::1]",
+            ),
+        ];
+        for (ip, prefix) in candidates {
+            let address = std::net::SocketAddr::new(ip, ROUTER_PORT);
+            if std::net::TcpStream::connect_timeout(&address, Duration::from_millis(200)).is_ok() {
+                return Self::Join(format!("{prefix}:{ROUTER_PORT}"));
+            }
+        }
+        Self::Host
     }
 }
 
@@ -65,10 +109,36 @@ impl ZenohOptions {
         self
     }
 
-    /// The session config: a file (explicit, else `ZENOH_SESSION_CONFIG_URI`) or the built-in
-    /// peer config (listen on 127.0.0.1, multicast scouting off), then the router endpoint,
-    /// then `ZENOH_CONFIG_OVERRIDE`.
+    /// Whether the built-in config would look for a router on port 7447: no config file, no
+    /// explicit port, no router, and no `connect/endpoints` or `listen/endpoints` override.
+    pub fn wants_rendezvous(&self) -> bool {
+        let overridden = self.config_override.as_deref().is_some_and(|o| {
+            o.split(';').any(|item| {
+                let key = item.split_once('=').map_or(item, |(k, _)| k).trim();
+                key.starts_with("connect") || key.starts_with("listen")
+            })
+        });
+        self.config_file.is_none()
+            && self.session_config_uri.is_none()
+            && self.listen_port.is_none()
+            && self.router.is_none()
+            && !overridden
+    }
+
+    /// The session config, with the rendezvous probed when [`Self::wants_rendezvous`].
     pub fn config(&self) -> Result<zenoh::Config, TransportError> {
+        let rendezvous = if self.wants_rendezvous() {
+            Rendezvous::probe()
+        } else {
+            Rendezvous::Explicit
+        };
+        self.config_with(&rendezvous)
+    }
+
+    /// The session config: a file (explicit, else `ZENOH_SESSION_CONFIG_URI`) or the built-in
+    /// peer config (multicast scouting off, endpoints on loopback as `rendezvous` says), then
+    /// the router endpoint, then `ZENOH_CONFIG_OVERRIDE`.
+    pub fn config_with(&self, rendezvous: &Rendezvous) -> Result<zenoh::Config, TransportError> {
         let fail = |context: String, e: zenoh::Error| TransportError::Zenoh {
             context,
             reason: e.to_string(),
@@ -83,14 +153,24 @@ impl ZenohOptions {
                 .map_err(|e| fail(format!("config file {}", path.display()), e))?,
             None => {
                 let mut c = zenoh::Config::default();
-                let listen = match self.listen_port {
-                    Some(port) => format!("[\"tcp/127.0.0.1:{port}\"]"),
-                    None => "[]".to_owned(),
+                let (listen, connect) = match (self.listen_port, rendezvous) {
+                    (Some(port), _) => (format!("[\"tcp/127.0.0.1:{port}\"]"), "[]".to_owned()),
+                    (None, Rendezvous::Host) => (
+                        format!("[\"tcp/127.0.0.1:{ROUTER_PORT}\"]"),
+                        "[]".to_owned(),
+                    ),
+                    (None, Rendezvous::Join(endpoint)) => (
+                        "[\"tcp/127.0.0.1:0\"]".to_owned(),
+                        format!("[\"{endpoint}\"]"),
+                    ),
+                    (None, Rendezvous::Explicit) => {
+                        ("[\"tcp/127.0.0.1:0\"]".to_owned(), "[]".to_owned())
+                    }
                 };
                 for (key, value) in [
                     ("mode", "\"peer\"".to_owned()),
                     ("listen/endpoints", listen),
-                    ("connect/endpoints", "[]".to_owned()),
+                    ("connect/endpoints", connect),
                     ("scouting/multicast/enabled", "false".to_owned()),
                 ] {
                     c.insert_json5(key, &value)
@@ -180,6 +260,7 @@ pub struct ZenohTransport {
     node_id: u64,
     _node_token: LivelinessToken,
     node_key: String,
+    rendezvous: Rendezvous,
     writers: HashMap<String, TopicWriter>,
     readers: Vec<(Subscriber<()>, LivelinessToken)>,
     dropped: Arc<AtomicU64>,
@@ -191,13 +272,16 @@ impl ZenohTransport {
         identity: NodeIdentity,
         options: &ZenohOptions,
     ) -> Result<Self, TransportError> {
-        let config = options.config()?;
-        let session = zenoh::open(config)
-            .await
-            .map_err(|e| TransportError::Zenoh {
-                context: "opening the session".into(),
-                reason: e.to_string(),
-            })?;
+        let (session, rendezvous) = open_session(options).await?;
+        Self::on_session(session, rendezvous, identity)
+    }
+
+    /// Declares a node on an open session.
+    pub fn on_session(
+        session: zenoh::Session,
+        rendezvous: Rendezvous,
+        identity: NodeIdentity,
+    ) -> Result<Self, TransportError> {
         let zid = session.zid().to_string();
         let node_id = 0;
         let node_key = format!(
@@ -215,6 +299,7 @@ impl ZenohTransport {
             node_id,
             _node_token: node_token,
             node_key,
+            rendezvous,
             writers: HashMap::new(),
             readers: Vec::new(),
             dropped: Arc::new(AtomicU64::new(0)),
@@ -224,6 +309,11 @@ impl ZenohTransport {
     /// The session's Zenoh id, as it appears in the liveliness keys.
     pub fn zid(&self) -> &str {
         &self.zid
+    }
+
+    /// How the session met its peers.
+    pub fn rendezvous(&self) -> &Rendezvous {
+        &self.rendezvous
     }
 
     /// The node's liveliness key.
@@ -266,6 +356,37 @@ impl ZenohTransport {
                 reason: e.to_string(),
             })
     }
+}
+
+/// Opens a session as `options` say. When the built-in config chose to hold port 7447 and
+/// another process took it in the meantime (two twins started together), the session joins
+/// that process instead: one retry, never a collision.
+pub async fn open_session(
+    options: &ZenohOptions,
+) -> Result<(zenoh::Session, Rendezvous), TransportError> {
+    let fail = |e: zenoh::Error| TransportError::Zenoh {
+        context: "opening the session".into(),
+        reason: e.to_string(),
+    };
+    if !options.wants_rendezvous() {
+        let session = zenoh::open(options.config_with(&Rendezvous::Explicit)?)
+            .await
+            .map_err(fail)?;
+        return Ok((session, Rendezvous::Explicit));
+    }
+    let mut rendezvous = Rendezvous::probe();
+    for attempt in 0..3 {
+        match zenoh::open(options.config_with(&rendezvous)?).await {
+            Ok(session) => return Ok((session, rendezvous)),
+            Err(e) if rendezvous == Rendezvous::Host && attempt < 2 => {
+                tracing::debug!("zenoh: port {ROUTER_PORT} was taken meanwhile ({e}); joining");
+                tokio::time::sleep(Duration::from_millis(100)).await;
+                rendezvous = Rendezvous::probe();
+            }
+            Err(e) => return Err(fail(e)),
+        }
+    }
+    unreachable!("the last attempt returns")
 }
 
 fn declare_token(session: &zenoh::Session, key: &str) -> Result<LivelinessToken, TransportError> {

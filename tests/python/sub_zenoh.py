@@ -2,11 +2,14 @@
 
     sub_zenoh.py --connect tcp/127.0.0.1:7447 --topic /radiosonde/telemetry \
         --type radiosonde_msgs/msg/Telemetry --count 3 --timeout 20 --out out.jsonl \
-        [--domain 0] [--liveliness-out tokens.json]
+        [--domain 0] [--liveliness-out tokens.json] [--liveliness-seen seen.json] \
+        [--ready-file ready]
 
 Subscribes to `<domain>/<topic>/<dds type>/*` so that a publisher with any type hash is seen;
 each line holds the key, the attachment (hex) and the decoded message. With --liveliness-out,
-the `@ros2_lv/<domain>/**` tokens alive when the subscriber is done are written as a JSON list.
+the `@ros2_lv/<domain>/**` tokens alive when the subscriber is done are written as a JSON list;
+with --liveliness-seen, every token that appeared while it ran (for publishers that are gone by
+then). --ready-file is written once the subscriber is declared.
 Exits 0 once `count` samples arrived, 2 on timeout.
 """
 
@@ -38,6 +41,8 @@ def main():
     ap.add_argument("--timeout", type=float, default=20.0)
     ap.add_argument("--out", default="-")
     ap.add_argument("--liveliness-out", default=None)
+    ap.add_argument("--liveliness-seen", default=None)
+    ap.add_argument("--ready-file", default=None)
     a = ap.parse_args()
 
     store = typestore()
@@ -46,6 +51,15 @@ def main():
     got = 0
     with session(a.connect) as s:
         sub = s.declare_subscriber(key)
+        seen = set()
+        if a.liveliness_seen:
+            def on_token(sample):
+                if sample.kind == zenoh.SampleKind.PUT:
+                    seen.add(str(sample.key_expr))
+            lv_sub = s.liveliness().declare_subscriber(  # noqa: F841 (kept alive to the end)
+                f"@ros2_lv/{a.domain}/**", history=True, handler=on_token)
+        if a.ready_file:
+            open(a.ready_file, "w").close()
         deadline = time.monotonic() + a.timeout
         while got < a.count and time.monotonic() < deadline:
             sample = sub.try_recv()
@@ -68,6 +82,9 @@ def main():
                       if r.ok is not None]
             with open(a.liveliness_out, "w") as f:
                 f.write(dumps(sorted(tokens)) + "\n")
+        if a.liveliness_seen:
+            with open(a.liveliness_seen, "w") as f:
+                f.write(dumps(sorted(seen)) + "\n")
     log(f"sub_zenoh: {got}/{a.count} samples on {key}")
     sys.exit(0 if got >= a.count else 2)
 

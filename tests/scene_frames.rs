@@ -3,7 +3,6 @@
 //! the Foxglove layout showing them.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::process::Command;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};

@@ -199,6 +199,8 @@ any_message!(
     FlightEvent(FlightEvent),
     Clock(Clock),
     WindField(WindField),
+    TFMessage(crate::msg::tf2_msgs::TFMessage),
+    MarkerArray(crate::msg::visualization_msgs::MarkerArray),
 );
 
 impl AnyMessage {
@@ -224,6 +226,16 @@ impl AnyMessage {
             AnyMessage::FlightEvent(m) => shift(&mut m.header.stamp, delta_ns),
             AnyMessage::Clock(m) => shift(&mut m.clock, delta_ns),
             AnyMessage::WindField(m) => shift(&mut m.header.stamp, delta_ns),
+            AnyMessage::TFMessage(m) => {
+                for t in &mut m.transforms {
+                    shift(&mut t.header.stamp, delta_ns);
+                }
+            }
+            AnyMessage::MarkerArray(m) => {
+                for marker in &mut m.markers {
+                    shift(&mut marker.header.stamp, delta_ns);
+                }
+            }
         }
         Ok(())
     }

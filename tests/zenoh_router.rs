@@ -273,6 +273,12 @@ fn without_a_router_a_plain_run_hosts_7447_and_a_subscriber_there_receives_it() 
         err.contains("listening on tcp/127.0.0.1:7447 (no router there)"),
         "{err}"
     );
+    // A sign of life every 5 s when stderr is not a terminal (this run lasts about 6 s).
+    let status = err
+        .lines()
+        .find(|l| l.contains("ascent: t = ") && l.contains("× real time, wind fields"))
+        .unwrap_or_else(|| panic!("no status line:\n{err}"));
+    assert!(status.contains(" frames, "), "{status}");
     let (code, sub_err) = sub.wait(Duration::from_secs(30));
     assert_eq!(code, 0, "{sub_err}");
     let got: Vec<u32> = read_jsonl(&out)

@@ -8,6 +8,7 @@ pub mod decode;
 pub mod frames;
 pub mod inspect;
 pub mod plot;
+pub mod progress;
 pub mod replay;
 pub mod run;
 pub mod simulate;

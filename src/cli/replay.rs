@@ -148,7 +148,27 @@ pub fn run(args: ReplayArgs, ros_args: RosArgs) -> anyhow::Result<ExitCode> {
         let shutdown = async {
             let _ = tokio::signal::ctrl_c().await;
         };
-        let stats = replay::play(&plan, first_log_ns, &options, &mut transports, feeds.as_ref(), shutdown).await;
+        let bar = crate::cli::progress::bar(
+            plan.last().map_or(0, |s| s.offset_ns.div_ceil(1_000_000_000)),
+            "s replayed",
+        );
+        let stats = replay::play_observed(
+            &plan,
+            first_log_ns,
+            &options,
+            &mut transports,
+            feeds.as_ref(),
+            shutdown,
+            |t_s| {
+                if let Some(bar) = &bar {
+                    bar.set_position(t_s as u64);
+                }
+            },
+        )
+        .await;
+        if let Some(bar) = bar {
+            bar.finish_and_clear();
+        }
         if let Err(e) = transports.close().await {
             tracing::warn!("closing the transports: {e}");
         }

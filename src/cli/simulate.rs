@@ -1,6 +1,6 @@
 //! `sondetwin simulate`: fly a launch config offline as fast as possible.
 
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -210,17 +210,8 @@ pub fn fly(
     mut each: impl FnMut(&Output) -> anyhow::Result<()>,
 ) -> anyhow::Result<&'static str> {
     let horizon = duration_s.unwrap_or(f64::INFINITY);
-    let bar = if progress && std::io::stderr().is_terminal() {
-        let len = duration_s.map_or(6000, |d| d.ceil() as u64);
-        let bar = indicatif::ProgressBar::new(len);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} {elapsed_precise} [{bar:40}] {pos}/{len} s simulated {msg}",
-            )
-            .expect("a valid template")
-            .progress_chars("=> "),
-        );
-        Some(bar)
+    let bar = if progress {
+        super::progress::bar(duration_s.map_or(6000, |d| d.ceil() as u64), "s simulated")
     } else {
         None
     };

@@ -5,4 +5,5 @@ pub mod messages;
 pub mod pacing;
 pub mod run;
 pub mod scene;
+pub mod status;
 pub mod topics;

@@ -211,6 +211,8 @@ pub async fn run(
     };
     let mut decoder = Rs41Decoder::new();
     let mut lateness_s = Vec::new();
+    let mut status = super::status::Status::default();
+    let mut reporter = super::status::StatusReporter::new(started);
     while let Some((deadline, batch)) = out_rx.recv().await {
         let had_frame = batch
             .iter()
@@ -218,6 +220,7 @@ pub async fn run(
         for item in batch {
             match item {
                 Item::Output(o) => {
+                    status.observe(&o);
                     if let Output::Frame(f) = &o {
                         sink.frames += 1;
                         if let Ok(d) = decoder.decode(&f.frame.bytes) {
@@ -242,11 +245,17 @@ pub async fn run(
                 }
             }
         }
+        status.winds = (
+            counters.winds_applied.load(Ordering::Relaxed),
+            counters.winds_rejected.load(Ordering::Relaxed),
+        );
+        reporter.tick(&status, Instant::now());
         // Publish lateness of each frame: from its wall-clock deadline to its last message out.
         if let (Some(d), true) = (deadline, had_frame) {
             lateness_s.push(Instant::now().saturating_duration_since(d).as_secs_f64());
         }
     }
+    reporter.finish();
     lateness_s.sort_by(f64::total_cmp);
     let quantile = |q: f64| {
         lateness_s

@@ -372,6 +372,29 @@ pub async fn play(
     feeds: Option<&GroundStationFeeds>,
     shutdown: impl std::future::Future<Output = ()>,
 ) -> ReplayStats {
+    play_observed(
+        plan,
+        first_log_ns,
+        options,
+        transport,
+        feeds,
+        shutdown,
+        |_| {},
+    )
+    .await
+}
+
+/// As [`play`], telling `progress` the recording time (s from the plan's start, growing
+/// across rounds) after each message.
+pub async fn play_observed(
+    plan: &[Scheduled],
+    first_log_ns: u64,
+    options: &ReplayOptions,
+    transport: &mut impl Transport,
+    feeds: Option<&GroundStationFeeds>,
+    shutdown: impl std::future::Future<Output = ()>,
+    mut progress: impl FnMut(f64),
+) -> ReplayStats {
     let mut stats = ReplayStats::default();
     tokio::pin!(shutdown);
     let span_ns = plan.last().map_or(0, |s| s.offset_ns);
@@ -417,6 +440,7 @@ pub async fn play(
                     .first_publish_error
                     .get_or_insert_with(|| format!("{}: {reason}", item.topic));
             }
+            progress(recording_ns as f64 * 1e-9);
             match message.publish(transport, &item.topic, item.qos) {
                 Ok(()) => *stats.published.entry(item.topic.clone()).or_default() += 1,
                 Err(e) => {

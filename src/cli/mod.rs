@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 pub mod decode;
+pub mod fleet;
 pub mod frames;
 pub mod inspect;
 pub mod plot;

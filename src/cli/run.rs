@@ -22,7 +22,8 @@ pub const DEFAULT_CONFIG: &str = include_str!("../../launch-config/default.yaml"
 /// `-r __ns:=/ns`, `-r from:=to`, `-p key:=value`, `--params-file FILE`).
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Launch config (default: launch-config/default.yaml, or the embedded copy of it).
+    /// Launch config (default: launch-config/default.yaml, or the embedded copy of it), or a
+    /// fleet file (a top-level `fleet:` key): several sondes in one process.
     pub config: Option<PathBuf>,
     /// Pacing: a factor of real time (1 = real time, 10, 100) or `max` (default: the config's
     /// node.speed, 1).
@@ -87,6 +88,13 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
             d.is_finite() && d > 0.0,
             "--duration {d}: must be a number of seconds > 0"
         );
+    }
+    if let Some(path) = args
+        .config
+        .clone()
+        .filter(|p| crate::config::fleet::is_fleet_file(p))
+    {
+        return super::fleet::run(args, ros, &path);
     }
     let domain = std::env::var("ROS_DOMAIN_ID").ok();
     let mut identity = NodeIdentity::new(&ros, domain.as_deref())?;
@@ -209,7 +217,7 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// First SIGINT or SIGTERM: graceful shutdown. Second: exit at once.
-async fn watch_signals(shutdown: CancellationToken) {
+pub(crate) async fn watch_signals(shutdown: CancellationToken) {
     use tokio::signal::unix::{SignalKind, signal};
     let (Ok(mut int), Ok(mut term)) = (
         signal(SignalKind::interrupt()),

@@ -4,6 +4,7 @@
 //! `--ros-args -p` are applied to the tree, and only then is it deserialised into typed
 //! sections, so that every error names the dotted key and the value.
 
+pub mod fleet;
 pub mod launch;
 pub mod tree;
 

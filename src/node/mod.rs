@@ -1,6 +1,7 @@
 //! The long-running node: a thin tokio layer that paces the flight, feeds it wind from the
 //! transports, and hands its outputs to the transports and the recorder.
 
+pub mod fleet;
 pub mod messages;
 pub mod pacing;
 pub mod run;

@@ -118,13 +118,17 @@ struct Counters {
 /// Runs the node until `shutdown` is cancelled, the duration is reached, or burst.
 pub async fn run(
     loaded: Loaded,
-    mut twin: Twin,
+    twin: Twin,
     options: RunOptions,
     shutdown: CancellationToken,
 ) -> anyhow::Result<NodeSummary> {
-    let started = Instant::now();
-    let identity = options.identity.clone();
+    let transports = open_transports(&options).await?;
+    run_on(loaded, twin, options, transports, shutdown).await
+}
 
+/// Opens the node's own Zenoh session and DDS participant as `options` say.
+pub async fn open_transports(options: &RunOptions) -> anyhow::Result<Transports> {
+    let identity = options.identity.clone();
     let mut transports = Transports::default();
     if let Some(z) = &options.zenoh {
         let t = ZenohTransport::open(identity.clone(), z).await?;
@@ -145,6 +149,20 @@ pub async fn run(
             d.discovery
         );
     }
+    Ok(transports)
+}
+
+/// As [`run`], on transports opened already (a fleet's nodes share one session and one
+/// participant).
+pub async fn run_on(
+    loaded: Loaded,
+    mut twin: Twin,
+    options: RunOptions,
+    mut transports: Transports,
+    shutdown: CancellationToken,
+) -> anyhow::Result<NodeSummary> {
+    let started = Instant::now();
+    let identity = options.identity.clone();
     advertise_all(&mut transports)?;
     let (wind_tx, wind_rx) = mpsc::channel::<WindInput>(WIND_QUEUE_DEPTH);
     transports.subscribe_wind(Topic::WindField.name(), wind_tx)?;
@@ -212,7 +230,7 @@ pub async fn run(
     let mut decoder = Rs41Decoder::new();
     let mut lateness_s = Vec::new();
     let mut status = super::status::Status::default();
-    let mut reporter = super::status::StatusReporter::new(started);
+    let mut reporter = super::status::StatusReporter::new(&identity.namespace, started);
     while let Some((deadline, batch)) = out_rx.recv().await {
         let had_frame = batch
             .iter()

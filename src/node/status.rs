@@ -82,6 +82,7 @@ impl Status {
 
 /// Shows a [`Status`] now and then: a spinner line on a terminal, else log lines.
 pub struct StatusReporter {
+    label: String,
     started: Instant,
     next: Instant,
     interval: Duration,
@@ -89,8 +90,9 @@ pub struct StatusReporter {
 }
 
 impl StatusReporter {
-    /// A reporter for a run that started at `started`.
-    pub fn new(started: Instant) -> Self {
+    /// A reporter for a run that started at `started`; `label` (the node's namespace) starts
+    /// each line, so a fleet's lines tell their sondes apart.
+    pub fn new(label: &str, started: Instant) -> Self {
         let spinner = std::io::stderr().is_terminal().then(|| {
             let bar = indicatif::ProgressBar::new_spinner();
             bar.set_style(
@@ -105,6 +107,7 @@ impl StatusReporter {
             LOG_INTERVAL
         };
         Self {
+            label: label.to_owned(),
             started,
             next: started + interval,
             interval,
@@ -118,7 +121,7 @@ impl StatusReporter {
             return;
         }
         self.next = now + self.interval;
-        let line = status.line(now - self.started);
+        let line = format!("{} {}", self.label, status.line(now - self.started));
         match &self.spinner {
             Some(bar) => {
                 bar.set_message(line);

@@ -139,15 +139,24 @@ impl DdsTransport {
     /// Builds the participant and the node (without ros2-client's spinner). Must run inside a tokio
     /// runtime.
     pub fn open(identity: NodeIdentity, options: &DdsOptions) -> Result<Self, TransportError> {
-        let mut builder = DomainParticipantBuilder::new(identity.domain_id);
+        let context = Self::context(identity.domain_id, options)?;
+        Self::on_context(context, identity)
+    }
+
+    /// One participant (a ROS 2 context) on `domain_id`, for one node or a fleet of them.
+    pub fn context(domain_id: u16, options: &DdsOptions) -> Result<Context, TransportError> {
+        let mut builder = DomainParticipantBuilder::new(domain_id);
         if options.discovery == DiscoveryRange::Localhost {
             builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
         }
         let participant = builder
             .build()
-            .map_err(|e| dds_error(format!("participant on domain {}", identity.domain_id), e))?;
-        let context = Context::from_domain_participant(participant)
-            .map_err(|e| dds_error("ROS 2 context", e))?;
+            .map_err(|e| dds_error(format!("participant on domain {domain_id}"), e))?;
+        Context::from_domain_participant(participant).map_err(|e| dds_error("ROS 2 context", e))
+    }
+
+    /// A node on an existing context (the fleet's one participant).
+    pub fn on_context(context: Context, identity: NodeIdentity) -> Result<Self, TransportError> {
         let node_name = NodeName::new(&identity.namespace, &identity.name)
             .map_err(|e| dds_error(format!("node name {}", identity.fully_qualified_name()), e))?;
         // No spinner: ros2-client's spinner subscribes `/clock` as `builtin_interfaces/Time`,

@@ -24,6 +24,10 @@ pub const SESSION_CONFIG_URI_ENV: &str = "ZENOH_SESSION_CONFIG_URI";
 /// Environment variable with `key=json5;key=json5` overrides, as rmw_zenoh reads it.
 pub const CONFIG_OVERRIDE_ENV: &str = "ZENOH_CONFIG_OVERRIDE";
 
+/// Node ids of a shared session are this far apart; a node's entities take the ids after its
+/// own.
+pub const NODE_ID_STRIDE: u64 = 1000;
+
 /// The port where rmw_zenoh nodes look for their router (`rmw_zenohd`, `zenohd`).
 pub const ROUTER_PORT: u16 = 7447;
 
@@ -261,6 +265,7 @@ pub struct ZenohTransport {
     _node_token: LivelinessToken,
     node_key: String,
     rendezvous: Rendezvous,
+    owns_session: bool,
     writers: HashMap<String, TopicWriter>,
     readers: Vec<(Subscriber<()>, LivelinessToken)>,
     dropped: Arc<AtomicU64>,
@@ -273,17 +278,21 @@ impl ZenohTransport {
         options: &ZenohOptions,
     ) -> Result<Self, TransportError> {
         let (session, rendezvous) = open_session(options).await?;
-        Self::on_session(session, rendezvous, identity)
+        let mut node = Self::on_session(session, rendezvous, identity, 0)?;
+        node.owns_session = true;
+        Ok(node)
     }
 
-    /// Declares a node on an open session.
+    /// Declares node number `index` of a session shared by several nodes (a fleet); closing
+    /// it undeclares only its own entities. Node and entity ids stay unique in the session.
     pub fn on_session(
         session: zenoh::Session,
         rendezvous: Rendezvous,
         identity: NodeIdentity,
+        index: u64,
     ) -> Result<Self, TransportError> {
         let zid = session.zid().to_string();
-        let node_id = 0;
+        let node_id = index * NODE_ID_STRIDE;
         let node_key = format!(
             "@ros2_lv/{}/{zid}/{node_id}/{node_id}/NN/%/{}/{}",
             identity.domain_id,
@@ -300,6 +309,7 @@ impl ZenohTransport {
             _node_token: node_token,
             node_key,
             rendezvous,
+            owns_session: false,
             writers: HashMap::new(),
             readers: Vec::new(),
             dropped: Arc::new(AtomicU64::new(0)),
@@ -343,11 +353,14 @@ impl ZenohTransport {
         )
     }
 
-    /// Undeclares everything and closes the session.
+    /// Undeclares everything and closes the session if this node opened it.
     pub async fn close(self) -> Result<(), TransportError> {
         drop(self.writers);
         drop(self.readers);
         drop(self._node_token);
+        if !self.owns_session {
+            return Ok(());
+        }
         self.session
             .close()
             .await

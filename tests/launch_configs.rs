@@ -35,6 +35,16 @@ fn every_shipped_launch_config_parses_and_validates() {
         );
     }
     for p in &all {
+        if config::fleet::is_fleet_file(p) {
+            // A fleet file: every sonde's config (the base with its overrides) validates.
+            let fleet = config::fleet::load(p).unwrap_or_else(|e| panic!("{e}"));
+            let base = fleet.base.clone().expect("shipped fleets name their base");
+            for (k, s) in fleet.sondes.iter().enumerate() {
+                config::load(&base, &s.overrides(k, 1))
+                    .unwrap_or_else(|e| panic!("{} sonde {}: {e}", p.display(), s.namespace));
+            }
+            continue;
+        }
         let loaded = config::load(p, &[]).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         // The flight it describes can be built.
         sondetwin::flight::Flight::new(loaded.config.flight.clone(), loaded.config.seed)

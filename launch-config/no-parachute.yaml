@@ -25,5 +25,5 @@ radiosonde_twin:
       speed: "1.0"
     transports:
       dds: {enabled: true, localhost_only: true}
-      zenoh: {enabled: true, listen_port: 7447}
-    record: {enabled: true, dir: runs, flush_interval_s: 5.0}
+      zenoh: {enabled: true}   # router on 7447 if one runs, else hosts 7447
+    record: {enabled: true, dir: runs, flush_interval_s: 0.5}

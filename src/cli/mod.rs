@@ -6,10 +6,12 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 pub mod compare;
 pub mod decode;
+pub mod fleet;
 pub mod frames;
 pub mod inspect;
 pub mod log_filter;
 pub mod plot;
+pub mod progress;
 pub mod replay;
 pub mod run;
 pub mod simulate;

@@ -50,9 +50,10 @@ pub struct ReplayArgs {
     /// Do not publish over Zenoh.
     #[arg(long)]
     pub no_zenoh: bool,
-    /// Zenoh: TCP port to listen on, on 127.0.0.1.
-    #[arg(long, default_value_t = 7447, value_name = "PORT")]
-    pub zenoh_port: u16,
+    /// Zenoh: TCP port to listen on, on 127.0.0.1 (default: as `run`, a router on 7447 if
+    /// one answers, else listen on 7447).
+    #[arg(long, value_name = "PORT")]
+    pub zenoh_port: Option<u16>,
     /// Zenoh: a router or peer endpoint to connect to (e.g. `tcp/127.0.0.1:7447`).
     #[arg(long, value_name = "ENDPOINT")]
     pub zenoh_connect: Option<String>,
@@ -133,7 +134,7 @@ pub fn run(args: ReplayArgs, ros_args: RosArgs) -> anyhow::Result<ExitCode> {
         }
         if !args.no_zenoh {
             let options = ZenohOptions {
-                listen_port: Some(args.zenoh_port),
+                listen_port: args.zenoh_port,
                 router: args.zenoh_connect.clone(),
                 config_file: args.zenoh_config.clone(),
                 ..ZenohOptions::default()
@@ -152,7 +153,27 @@ pub fn run(args: ReplayArgs, ros_args: RosArgs) -> anyhow::Result<ExitCode> {
         let shutdown = async {
             let _ = tokio::signal::ctrl_c().await;
         };
-        let stats = replay::play(&plan, first_log_ns, &options, &mut transports, feeds.as_ref(), shutdown).await;
+        let bar = crate::cli::progress::bar(
+            plan.last().map_or(0, |s| s.offset_ns.div_ceil(1_000_000_000)),
+            "s replayed",
+        );
+        let stats = replay::play_observed(
+            &plan,
+            first_log_ns,
+            &options,
+            &mut transports,
+            feeds.as_ref(),
+            shutdown,
+            |t_s| {
+                if let Some(bar) = &bar {
+                    bar.set_position(t_s as u64);
+                }
+            },
+        )
+        .await;
+        if let Some(bar) = bar {
+            bar.finish_and_clear();
+        }
         if let Err(e) = transports.close().await {
             tracing::warn!("closing the transports: {e}");
         }

@@ -1,6 +1,6 @@
 //! `sondetwin run`: the long-running node on ROS 2 (DDS and Zenoh), in real or accelerated time.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -22,7 +22,8 @@ pub const DEFAULT_CONFIG: &str = include_str!("../../launch-config/default.yaml"
 /// `-r __ns:=/ns`, `-r from:=to`, `-p key:=value`, `--params-file FILE`).
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Launch config (default: launch-config/default.yaml, or the embedded copy of it).
+    /// Launch config (default: launch-config/default.yaml, or the embedded copy of it), or a
+    /// fleet file (a top-level `fleet:` key): several sondes in one process.
     pub config: Option<PathBuf>,
     /// Pacing: a factor of real time (1 = real time, 10, 100) or `max` (default: the config's
     /// node.speed, 1).
@@ -32,7 +33,8 @@ pub struct RunArgs {
     /// transmission after it).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// Record to this MCAP file (default: runs/SERIAL-LAUNCHTIME.mcap).
+    /// Record to this MCAP file (default: runs/NAMESPACE-SERIAL-STARTTIME.mcap, the time to
+    /// the millisecond); a taken name gets a suffix (-2, -3, …), never overwritten.
     #[arg(long, value_name = "FILE", conflicts_with = "no_record")]
     pub record: Option<PathBuf>,
     /// Do not record.
@@ -44,7 +46,8 @@ pub struct RunArgs {
     /// Switch Zenoh off.
     #[arg(long)]
     pub no_zenoh: bool,
-    /// Port of the in-process Zenoh peer on 127.0.0.1 (0 = any free port).
+    /// Port of the in-process Zenoh peer on 127.0.0.1, connecting nowhere (0 = any free port;
+    /// default: a router on 7447 if one answers, else listen on 7447).
     #[arg(long, value_name = "PORT")]
     pub zenoh_port: Option<u16>,
     /// Override a launch-config key, e.g. --set flight.solver.dt_s=0.05 (repeatable).
@@ -87,6 +90,13 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
             "--duration {d}: must be a number of seconds > 0"
         );
     }
+    if let Some(path) = args
+        .config
+        .clone()
+        .filter(|p| crate::config::fleet::is_fleet_file(p))
+    {
+        return super::fleet::run(args, ros, &path);
+    }
     let domain = std::env::var("ROS_DOMAIN_ID").ok();
     let mut identity = NodeIdentity::new(&ros, domain.as_deref())?;
     // The config names the node and namespace unless --ros-args does.
@@ -112,10 +122,15 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
         None
     } else {
         Some(args.record.clone().unwrap_or_else(|| {
-            let launch = chrono::DateTime::from_timestamp_nanos(twin.setup().launch_utc_ns)
-                .format("%Y%m%dT%H%M%SZ");
-            PathBuf::from(&c.record.dir)
-                .join(format!("{}-{launch}.mcap", twin.setup().downlink.serial))
+            let started_ns = chrono::Utc::now()
+                .timestamp_nanos_opt()
+                .unwrap_or(twin.setup().launch_utc_ns);
+            crate::record::naming::default_name(
+                Path::new(&c.record.dir),
+                &identity.namespace,
+                &c.downlink.serial,
+                started_ns,
+            )
         }))
     };
     let dds = (c.transports.dds.enabled && !args.no_dds)
@@ -207,7 +222,7 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
 /// nothing: the shutdown is already bounded (the transports get at most 2 s), and exiting at
 /// once would leave the recording unfinished (`timeout` signals the node and its process
 /// group, so two signals at once are common). SIGKILL still stops it at once.
-async fn watch_signals(shutdown: CancellationToken) {
+pub(crate) async fn watch_signals(shutdown: CancellationToken) {
     use tokio::signal::unix::{SignalKind, signal};
     let (Ok(mut int), Ok(mut term)) = (
         signal(SignalKind::interrupt()),

@@ -2,7 +2,10 @@
 //! transports, and hands its outputs to the transports and the recorder.
 
 pub mod log_limit;
+pub mod fleet;
 pub mod messages;
 pub mod pacing;
 pub mod run;
+pub mod scene;
+pub mod status;
 pub mod topics;

@@ -146,20 +146,25 @@ struct FlightEnd {
 /// (landing plus `downlink.after_landing_s`).
 pub async fn run(
     loaded: Loaded,
-    mut twin: Twin,
+    twin: Twin,
     options: RunOptions,
     shutdown: CancellationToken,
 ) -> anyhow::Result<NodeSummary> {
-    let started = Instant::now();
-    let identity = options.identity.clone();
+    let transports = open_transports(&options).await?;
+    run_on(loaded, twin, options, transports, shutdown).await
+}
 
+/// Opens the node's own Zenoh session and DDS participant as `options` say.
+pub async fn open_transports(options: &RunOptions) -> anyhow::Result<Transports> {
+    let identity = options.identity.clone();
     let mut transports = Transports::default();
     if let Some(z) = &options.zenoh {
         let t = ZenohTransport::open(identity.clone(), z).await?;
         tracing::info!(
-            "zenoh: session {} (rmw_zenoh format, domain {})",
+            "zenoh: session {} (rmw_zenoh format, domain {}){}",
             t.zid(),
-            identity.domain_id
+            identity.domain_id,
+            t.rendezvous()
         );
         transports.zenoh = Some(t);
     }
@@ -172,6 +177,20 @@ pub async fn run(
             d.discovery
         );
     }
+    Ok(transports)
+}
+
+/// As [`run`], on transports opened already (a fleet's nodes share one session and one
+/// participant).
+pub async fn run_on(
+    loaded: Loaded,
+    mut twin: Twin,
+    options: RunOptions,
+    mut transports: Transports,
+    shutdown: CancellationToken,
+) -> anyhow::Result<NodeSummary> {
+    let started = Instant::now();
+    let identity = options.identity.clone();
     advertise_all(&mut transports)?;
     let (wind_tx, wind_rx) = mpsc::channel::<WindInput>(WIND_QUEUE_DEPTH);
     transports.subscribe_wind(Topic::WindField.name(), wind_tx)?;
@@ -192,7 +211,7 @@ pub async fn run(
                 .zip(&names)
                 .map(|(t, n)| t.channel_spec(n))
                 .collect();
-            let rec = Recorder::start(
+            let rec = Recorder::start_exclusive(
                 path,
                 &specs,
                 RecorderOptions {
@@ -204,7 +223,7 @@ pub async fn run(
                 "sondetwin",
                 crate::cli::simulate::run_metadata(&loaded, &twin),
             );
-            tracing::info!("recording to {}", path.display());
+            tracing::info!("recording to {}", rec.path().display());
             Some(rec)
         }
         None => None,
@@ -292,6 +311,8 @@ pub async fn run(
     );
     let mut lateness_s = Vec::new();
     let mut drops = DropReport::default();
+    let mut status = super::status::Status::default();
+    let mut reporter = super::status::StatusReporter::new(&identity.namespace, started);
     while let Some((deadline, batch)) = out_rx.recv().await {
         let had_frame = batch
             .iter()
@@ -299,6 +320,7 @@ pub async fn run(
         for item in batch {
             match item {
                 Item::Output(o) => {
+                    status.observe(&o);
                     if let Output::Frame(f) = &o {
                         sink.frames += 1;
                         // With ground stations the feeds carry what the first one heard.
@@ -342,6 +364,11 @@ pub async fn run(
                 }
             }
         }
+        status.winds = (
+            counters.winds_applied.load(Ordering::Relaxed),
+            counters.winds_rejected.load(Ordering::Relaxed),
+        );
+        reporter.tick(&status, Instant::now());
         // Publish lateness of each frame: from its wall-clock deadline to its last message out.
         if let (Some(d), true) = (deadline, had_frame) {
             lateness_s.push(Instant::now().saturating_duration_since(d).as_secs_f64());
@@ -349,6 +376,7 @@ pub async fn run(
         drops.check(&mut sink, &counters, launch_ns, false);
     }
     drops.check(&mut sink, &counters, launch_ns, true);
+    reporter.finish();
     lateness_s.sort_by(f64::total_cmp);
     let quantile = |q: f64| {
         lateness_s
@@ -422,6 +450,11 @@ fn advertise_all(t: &mut Transports) -> anyhow::Result<()> {
     t.advertise::<FlightState>(Topic::State.name(), Topic::State.qos())?;
     t.advertise::<FlightEvent>(Topic::Events.name(), Topic::Events.qos())?;
     t.advertise::<Clock>(Topic::Clock.name(), Topic::Clock.qos())?;
+    use crate::msg::tf2_msgs::TFMessage;
+    use crate::msg::visualization_msgs::MarkerArray;
+    t.advertise::<TFMessage>(Topic::Tf.name(), Topic::Tf.qos())?;
+    t.advertise::<TFMessage>(Topic::TfStatic.name(), Topic::TfStatic.qos())?;
+    t.advertise::<MarkerArray>(Topic::Markers.name(), Topic::Markers.qos())?;
     Ok(())
 }
 

@@ -8,6 +8,7 @@
 //!   Newton with an exact Jacobian, banded linear solve, step control, amplification analysis.
 //! - [`flight`]: the assembled ball–string–radio system and its step with a typed outcome.
 //! - [`downlink`]: pure RS41 frame encoder/decoder with its GPS and PTU sensor models.
+//! - [`flagging`]: per-frame acceleration truth, the flagger scorer and the baseline flagger.
 //! - [`output`]: UDP senders of decoder JSON and PAYLOAD_SUMMARY for ground stations.
 //! - [`msg`]: pure ROS 2 message mirrors of `msg/`, CDR, REP-2016 type hashes, MCAP schemas.
 //! - [`transport`]: DDS (ros2-client) and Zenoh (rmw_zenoh format) behind one publishing trait.
@@ -16,6 +17,7 @@
 pub mod cli;
 pub mod config;
 pub mod downlink;
+pub mod flagging;
 pub mod flight;
 pub mod msg;
 pub mod node;

@@ -73,7 +73,7 @@ const FONT_PATHS: &[&str] = &[
     "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
 ];
 
-fn ensure_font() -> Result<(), PlotError> {
+pub(crate) fn ensure_font() -> Result<(), PlotError> {
     static REGISTERED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     let result = REGISTERED.get_or_init(|| {
         let mut candidates: Vec<String> = std::env::var("SONDETWIN_FONT").into_iter().collect();

@@ -4,8 +4,8 @@
 use serde_reflection::{ContainerFormat, Format, Registry as Traced, Tracer, TracerConfig};
 use sondetwin::msg::definition::{Arity, BaseType, Primitive};
 use sondetwin::msg::{
-    FlightEvent, FlightState, Registry, RosMessage, Rs41Frame, Telemetry, WindField,
-    builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs,
+    FlightEvent, FlightState, FrameFlag, FrameTruth, Registry, RosMessage, Rs41Frame, Telemetry,
+    WindField, builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs,
 };
 
 /// RIHS01 values published for ROS 2 Jazzy (from `shared/reference/ros2-zenoh-mcap.md`).
@@ -243,6 +243,8 @@ macro_rules! all_messages {
             (FlightState::TYPE_NAME, $f::<FlightState>()),
             (FlightEvent::TYPE_NAME, $f::<FlightEvent>()),
             (WindField::TYPE_NAME, $f::<WindField>()),
+            (FrameTruth::TYPE_NAME, $f::<FrameTruth>()),
+            (FrameFlag::TYPE_NAME, $f::<FrameFlag>()),
         ]
     };
 }
@@ -380,6 +382,28 @@ fn cdr_round_trips_every_project_message() {
         kind: FlightEvent::BURST,
         peak_acceleration_mps2: 42.0,
         detail: "burst at 31200 m".into(),
+    });
+    round_trip(FrameTruth {
+        header: header(12.0),
+        frame_number: 4012,
+        window_start_s: 11.0,
+        window_end_s: 12.0,
+        samples: 50,
+        specific_force_limit_mps2: 19.6,
+        specific_force_peak_mps2: 21.5,
+        specific_force_peak_time_s: 11.42,
+        specific_force_exceeded: true,
+        specific_force_time_above_s: 0.08,
+        kinematic_limit_mps2: 9.8,
+        kinematic_peak_mps2: 12.1,
+        kinematic_peak_time_s: 11.42,
+        kinematic_exceeded: true,
+        kinematic_time_above_s: 0.06,
+    });
+    round_trip(FrameFlag {
+        header: header(12.0),
+        frame_number: 4012,
+        flagged: true,
     });
     round_trip(WindField {
         header: header(0.0),

@@ -126,7 +126,12 @@ pub fn outputs(frames: usize) -> Vec<Output> {
                 .fold(0.0, f64::max);
             frame.telemetry.peak_accel_mps2 = Some(peak);
             frame.telemetry.accel_limit_exceeded = Some(peak > LIMIT_MPS2);
-            out.push(Output::Frame(Box::new(FrameSample { t_s, frame, truth })));
+            out.push(Output::Frame(Box::new(FrameSample {
+                t_s,
+                frame,
+                truth,
+                accel_truth: Default::default(),
+            })));
         }
         if k == 6 {
             out.push(Output::Event {

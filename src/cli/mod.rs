@@ -5,11 +5,13 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 pub mod decode;
+pub mod flag;
 pub mod frames;
 pub mod inspect;
 pub mod plot;
 pub mod replay;
 pub mod run;
+pub mod score;
 pub mod simulate;
 
 /// A digital twin of a weather-balloon radiosonde.
@@ -48,6 +50,10 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Republish a recording on DDS, Zenoh and the UDP feeds at its original timing.
     Replay(replay::ReplayArgs),
+    /// Score a flagger's per-frame acceleration flags against a recording's truth.
+    Score(score::ScoreArgs),
+    /// The baseline acceleration flagger: flags frames from their GNSS velocities alone.
+    Flag(flag::FlagArgs),
 }
 
 /// Output formats of frame files.
@@ -92,5 +98,7 @@ pub fn run_cli(cli: Cli, ros: crate::transport::RosArgs) -> anyhow::Result<ExitC
         Command::Frames(args) => frames::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Replay(args) => replay::run(args, ros),
+        Command::Score(args) => score::run(args),
+        Command::Flag(args) => flag::run(args),
     }
 }

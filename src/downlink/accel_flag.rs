@@ -58,6 +58,13 @@ pub struct AccelFlagConfig {
     pub frame_period_s: f64,
     /// Simulation time at which frame 0's interval starts, s (default: `0.0`).
     pub frame_epoch_s: f64,
+    /// Limit of the per-frame ground truth on |ẍ − g|, in `unit` (default: `limit` when
+    /// `quantity` is `specific_force`, else `limit` + 1 g).
+    pub specific_force_limit: Option<f64>,
+    /// Limit of the per-frame ground truth on |ẍ|, in `unit` (default: `limit` when `quantity`
+    /// is `kinematic`, else `limit` − 1 g, floored at 0.1 g). The truth of the configured
+    /// quantity always uses `limit`, so it agrees with the downlink's flag.
+    pub kinematic_limit: Option<f64>,
 }
 
 impl Default for AccelFlagConfig {
@@ -68,11 +75,31 @@ impl Default for AccelFlagConfig {
             quantity: AccelQuantity::SpecificForce,
             frame_period_s: 1.0,
             frame_epoch_s: 0.0,
+            specific_force_limit: None,
+            kinematic_limit: None,
         }
     }
 }
 
 impl AccelFlagConfig {
+    /// The limits of the per-frame truth of both quantities, m/s² (specific force, kinematic).
+    pub fn truth_limits_mps2(&self) -> (f64, f64) {
+        let scale = match self.unit {
+            AccelUnit::Mps2 => 1.0,
+            AccelUnit::G => STANDARD_GRAVITY_MPS2,
+        };
+        let limit = self.limit_mps2();
+        let g = STANDARD_GRAVITY_MPS2;
+        let (sf, kin) = match self.quantity {
+            AccelQuantity::SpecificForce => (limit, (limit - g).max(0.1 * g)),
+            AccelQuantity::Kinematic => (limit + g, limit),
+        };
+        (
+            self.specific_force_limit.map_or(sf, |v| v * scale),
+            self.kinematic_limit.map_or(kin, |v| v * scale),
+        )
+    }
+
     /// The limit in m/s².
     pub fn limit_mps2(&self) -> f64 {
         match self.unit {
@@ -102,6 +129,29 @@ impl AccelFlagConfig {
         }
         if !self.frame_epoch_s.is_finite() {
             return bad("frame_epoch_s", self.frame_epoch_s, "must be finite");
+        }
+        for (key, value) in [
+            ("specific_force_limit", self.specific_force_limit),
+            ("kinematic_limit", self.kinematic_limit),
+        ] {
+            if let Some(v) = value
+                && !(v.is_finite() && v > 0.0)
+            {
+                return bad(key, v, "must be finite and > 0");
+            }
+        }
+        let configured = match self.quantity {
+            AccelQuantity::SpecificForce => ("specific_force_limit", self.specific_force_limit),
+            AccelQuantity::Kinematic => ("kinematic_limit", self.kinematic_limit),
+        };
+        if let (key, Some(v)) = configured
+            && v != self.limit
+        {
+            return bad(
+                key,
+                v,
+                "must equal `limit` (or be left out) for the configured quantity",
+            );
         }
         Ok(())
     }

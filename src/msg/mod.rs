@@ -8,7 +8,10 @@ pub mod registry;
 pub mod standard;
 
 pub use cdr::CdrError;
-pub use radiosonde::{FlightEvent, FlightState, Rs41Frame, Telemetry, WindField, WindFieldError};
+pub use radiosonde::{
+    FlightEvent, FlightState, FrameFlag, FrameTruth, Rs41Frame, Telemetry, WindField,
+    WindFieldError,
+};
 pub use registry::Registry;
 pub use standard::{builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs};
 

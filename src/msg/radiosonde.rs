@@ -77,6 +77,34 @@ impl FlightEvent {
     pub const SHUTDOWN: u8 = 6;
 }
 
+/// `radiosonde_msgs/msg/FrameTruth`: one frame's acceleration truth, for scoring flaggers.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameTruth {
+    pub header: Header,
+    pub frame_number: u32,
+    pub window_start_s: f64,
+    pub window_end_s: f64,
+    pub samples: u32,
+    pub specific_force_limit_mps2: f64,
+    pub specific_force_peak_mps2: f64,
+    pub specific_force_peak_time_s: f64,
+    pub specific_force_exceeded: bool,
+    pub specific_force_time_above_s: f64,
+    pub kinematic_limit_mps2: f64,
+    pub kinematic_peak_mps2: f64,
+    pub kinematic_peak_time_s: f64,
+    pub kinematic_exceeded: bool,
+    pub kinematic_time_above_s: f64,
+}
+
+/// `radiosonde_msgs/msg/FrameFlag`: a flagger's verdict on one frame.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FrameFlag {
+    pub header: Header,
+    pub frame_number: u32,
+    pub flagged: bool,
+}
+
 /// `radiosonde_msgs/msg/WindField`: a vertical profile of the wind.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct WindField {
@@ -211,6 +239,8 @@ ros_message!(Rs41Frame, "radiosonde_msgs/msg/Rs41Frame");
 ros_message!(FlightState, "radiosonde_msgs/msg/FlightState");
 ros_message!(FlightEvent, "radiosonde_msgs/msg/FlightEvent");
 ros_message!(WindField, "radiosonde_msgs/msg/WindField");
+ros_message!(FrameTruth, "radiosonde_msgs/msg/FrameTruth");
+ros_message!(FrameFlag, "radiosonde_msgs/msg/FrameFlag");
 
 #[cfg(test)]
 mod tests {

@@ -44,6 +44,8 @@ pub const MSG_FILES: &[(&str, &str)] = &[
     msg_file!("radiosonde_msgs", "FlightState"),
     msg_file!("radiosonde_msgs", "FlightEvent"),
     msg_file!("radiosonde_msgs", "WindField"),
+    msg_file!("radiosonde_msgs", "FrameTruth"),
+    msg_file!("radiosonde_msgs", "FrameFlag"),
 ];
 
 /// A set of parsed definitions closed under reference.

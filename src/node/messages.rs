@@ -10,7 +10,7 @@ use crate::msg::sensor_msgs::{
     FluidPressure, Imu, NavSatFix, NavSatStatus, RelativeHumidity, Temperature,
 };
 use crate::msg::std_msgs::Header;
-use crate::msg::{FlightEvent, FlightState, Rs41Frame, Telemetry};
+use crate::msg::{FlightEvent, FlightState, FrameTruth, Rs41Frame, Telemetry};
 use crate::twin::{BodySample, Event, FrameSample, StateSample};
 
 /// The frame id of everything expressed in the launch frame (x east, y north, z up).
@@ -188,6 +188,28 @@ pub fn rs41_frame(f: &FrameSample, stamp: Time) -> Rs41Frame {
     }
 }
 
+/// `frame_truth`: the radio's acceleration over the frame's window, for scoring flaggers.
+pub fn frame_truth(f: &FrameSample, stamp: Time) -> FrameTruth {
+    let a = &f.accel_truth;
+    FrameTruth {
+        header: header(stamp, &f.frame.telemetry.serial),
+        frame_number: u32::from(f.frame.telemetry.frame),
+        window_start_s: a.start_s,
+        window_end_s: a.end_s,
+        samples: u32::try_from(a.samples).unwrap_or(u32::MAX),
+        specific_force_limit_mps2: a.limits.specific_force_mps2,
+        specific_force_peak_mps2: a.specific_force.peak_mps2,
+        specific_force_peak_time_s: a.specific_force.peak_t_s,
+        specific_force_exceeded: a.specific_force.exceeded,
+        specific_force_time_above_s: a.specific_force.time_above_s,
+        kinematic_limit_mps2: a.limits.kinematic_mps2,
+        kinematic_peak_mps2: a.kinematic.peak_mps2,
+        kinematic_peak_time_s: a.kinematic.peak_t_s,
+        kinematic_exceeded: a.kinematic.exceeded,
+        kinematic_time_above_s: a.kinematic.time_above_s,
+    }
+}
+
 /// `events`.
 pub fn flight_event(event: &Event, stamp: Time) -> FlightEvent {
     let (kind, peak, detail) = match event {
@@ -280,6 +302,7 @@ mod tests {
                 descending: false,
                 xdata: None,
             },
+            accel_truth: Default::default(),
         };
         let s = stamp(0, 7.0);
         assert_eq!(humidity(&f, s).relative_humidity, 0.55);

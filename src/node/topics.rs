@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use crate::msg::RosMessage;
 use crate::msg::rosgraph_msgs::Clock;
 use crate::msg::sensor_msgs::{FluidPressure, Imu, NavSatFix, RelativeHumidity, Temperature};
-use crate::msg::{FlightEvent, FlightState, Rs41Frame, Telemetry, WindField};
+use crate::msg::{FlightEvent, FlightState, FrameTruth, Rs41Frame, Telemetry, WindField};
 use crate::node::messages as m;
 use crate::record::ChannelSpec;
 use crate::transport::QosKind;
@@ -40,11 +40,14 @@ pub enum Topic {
     /// `wind_field/rejected` (recorded only): wind fields that failed validation. Bytes that
     /// do not decode cannot be stored as a `WindField`; they are counted and reported as events.
     WindFieldRejected,
+    /// `frame_truth`: per frame, the radio's true acceleration peak, limit flag and time above
+    /// the limit for both quantities (ground truth for scoring flaggers; never in the downlink).
+    FrameTruth,
 }
 
 impl Topic {
     /// All topics, in a fixed order (the recording's channel order).
-    pub const ALL: [Topic; 12] = [
+    pub const ALL: [Topic; 13] = [
         Topic::Telemetry,
         Topic::Fix,
         Topic::Imu,
@@ -57,6 +60,7 @@ impl Topic {
         Topic::Clock,
         Topic::WindField,
         Topic::WindFieldRejected,
+        Topic::FrameTruth,
     ];
 
     /// The name as declared (relative unless it starts with `/`).
@@ -74,6 +78,7 @@ impl Topic {
             Topic::Clock => "/clock",
             Topic::WindField => "wind_field",
             Topic::WindFieldRejected => "wind_field/rejected",
+            Topic::FrameTruth => "frame_truth",
         }
     }
 
@@ -84,7 +89,8 @@ impl Topic {
             | Topic::Downlink
             | Topic::Events
             | Topic::WindField
-            | Topic::WindFieldRejected => QosKind::Reliable,
+            | Topic::WindFieldRejected
+            | Topic::FrameTruth => QosKind::Reliable,
             Topic::Clock => QosKind::Clock,
             _ => QosKind::SensorData,
         }
@@ -104,6 +110,7 @@ impl Topic {
             Topic::Events => FlightEvent::TYPE_NAME,
             Topic::Clock => Clock::TYPE_NAME,
             Topic::WindField | Topic::WindFieldRejected => WindField::TYPE_NAME,
+            Topic::FrameTruth => FrameTruth::TYPE_NAME,
         }
     }
 
@@ -164,6 +171,7 @@ pub fn emit(output: &Output, launch_utc_ns: i64, sink: &mut impl MessageSink) {
             sink.put(Topic::Temperature, ns, &m::temperature(f, stamp));
             sink.put(Topic::Humidity, ns, &m::humidity(f, stamp));
             sink.put(Topic::Downlink, ns, &m::rs41_frame(f, stamp));
+            sink.put(Topic::FrameTruth, ns, &m::frame_truth(f, stamp));
         }
         Output::Event { event, .. } => sink.put(Topic::Events, ns, &m::flight_event(event, stamp)),
     }

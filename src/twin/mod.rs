@@ -16,6 +16,7 @@ use crate::downlink::accel_flag::{AccelFlagConfig, AccelFlagError, AccelFlagger,
 use crate::downlink::encoder::{EncodeError, Rs41Encoder, SondeTruth};
 use crate::downlink::gps::Geodetic;
 use crate::downlink::params::{DownlinkParams, ParamsError};
+use crate::flagging::truth::{FrameTruthTracker, TruthLimits};
 use crate::flight::{BodyState, Flight, FlightError, FlightParams, Snapshot, StepOutcome};
 use crate::msg::{WindField, WindFieldError};
 use crate::physics::gust::{GustError, Gusts};
@@ -117,6 +118,7 @@ pub struct Twin {
     flight: Flight,
     encoder: Rs41Encoder,
     flagger: AccelFlagger,
+    accel_truth: FrameTruthTracker,
     setup: TwinSetup,
     state_index: u64,
     accel_index: u64,
@@ -148,10 +150,16 @@ impl Twin {
             ..setup.accel_flag
         };
         let flagger = AccelFlagger::new(flag_config)?;
+        let accel_truth = FrameTruthTracker::new(
+            flag_config.frame_period_s,
+            flag_config.frame_epoch_s,
+            TruthLimits::from_config(&flag_config),
+        );
         Ok(Self {
             flight,
             encoder,
             flagger,
+            accel_truth,
             setup,
             state_index: 0,
             accel_index: 0,
@@ -354,6 +362,7 @@ impl Twin {
         };
         let was = self.flagger.exceeding();
         self.flagger.push(sample)?;
+        self.accel_truth.push(sample);
         self.peak_accel_mps2 = self
             .peak_accel_mps2
             .max(sample.magnitude_mps2(self.flagger.config().quantity));
@@ -375,19 +384,24 @@ impl Twin {
         let p = radio.body.position_m;
         let air = self.setup.flight.atmosphere.air(p[2].max(-500.0));
         // The frame's second [t − 1, t); frame 0 has none before it and reports its instant.
+        let g = self.setup.flight.atmosphere.gravity(p[2]);
+        let instant = AccelSample {
+            t_s: t,
+            kinematic_mps2: radio.body.acceleration_mps2,
+            gravity_mps2: g,
+        };
         let (peak, exceeded) = match self.flagger.pop_frame() {
             Some(f) => (f.peak_mps2, f.exceeded),
             None => {
-                let g = self.setup.flight.atmosphere.gravity(p[2]);
-                let s = AccelSample {
-                    t_s: t,
-                    kinematic_mps2: radio.body.acceleration_mps2,
-                    gravity_mps2: g,
-                };
-                let m = s.magnitude_mps2(self.flagger.config().quantity);
+                let m = instant.magnitude_mps2(self.flagger.config().quantity);
                 (m, m > self.flagger.limit_mps2())
             }
         };
+        // Both trackers close a window on the same sample, so they pop in step.
+        let accel_truth = self
+            .accel_truth
+            .pop()
+            .unwrap_or_else(|| self.accel_truth.instant(self.frame_index as i64, instant));
         let truth = SondeTruth {
             utc_ns: crate::node::messages::sim_utc_ns(self.setup.launch_utc_ns, t),
             position_enu_m: p,
@@ -408,6 +422,7 @@ impl Twin {
             t_s: t,
             frame,
             truth,
+            accel_truth,
         })));
         self.frame_index += 1;
         Ok(())

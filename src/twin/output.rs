@@ -2,6 +2,7 @@
 //! flight events, each stamped with simulation time.
 
 use crate::downlink::encoder::{EncodedFrame, SondeTruth};
+use crate::flagging::truth::FrameTruth;
 
 /// Pose and motion of one rigid body in the launch frame (x east, y north, z up, m).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -53,6 +54,9 @@ pub struct FrameSample {
     pub frame: EncodedFrame,
     /// The truth at the frame's instant.
     pub truth: SondeTruth,
+    /// The radio's acceleration over the frame's window (the second before its stamp), for
+    /// scoring flaggers; published on its own topic, never in the downlink.
+    pub accel_truth: FrameTruth,
 }
 
 /// Something that happened during the flight.

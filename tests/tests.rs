@@ -4,6 +4,7 @@ mod cli_frames;
 mod downlink_roundtrip;
 mod downlink_udp;
 mod downlink_vectors;
+mod flagging_bench;
 mod flight_validation;
 mod fsk;
 mod interop_dds;

@@ -9,6 +9,7 @@
 //! - [`flight`]: the assembled ball–string–radio system and its step with a typed outcome.
 //! - [`downlink`]: pure RS41 frame encoder/decoder with its GPS and PTU sensor models.
 //! - [`link`]: pure radio link to ground stations: geometry, horizon, path loss, SNR, errors.
+//! - [`flagging`]: per-frame acceleration truth, the flagger scorer and the baseline flagger.
 //! - [`output`]: UDP senders of decoder JSON and PAYLOAD_SUMMARY for ground stations.
 //! - [`msg`]: pure ROS 2 message mirrors of `msg/`, CDR, REP-2016 type hashes, MCAP schemas.
 //! - [`transport`]: DDS (ros2-client) and Zenoh (rmw_zenoh format) behind one publishing trait.
@@ -19,6 +20,7 @@ pub mod cli;
 pub mod config;
 pub mod downlink;
 pub mod fidelity;
+pub mod flagging;
 pub mod flight;
 pub mod link;
 pub mod msg;

@@ -8,6 +8,7 @@ mod downlink_vectors;
 mod flight_physics;
 mod fidelity;
 mod fleet_run;
+mod flagging_bench;
 mod flight_validation;
 mod fsk;
 mod fuzz;

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 pub mod compare;
 pub mod decode;
 pub mod fleet;
+pub mod flag;
 pub mod frames;
 pub mod inspect;
 pub mod log_filter;
@@ -14,6 +15,7 @@ pub mod plot;
 pub mod progress;
 pub mod replay;
 pub mod run;
+pub mod score;
 pub mod simulate;
 
 /// A digital twin of a weather-balloon radiosonde.
@@ -54,6 +56,10 @@ pub enum Command {
     Compare(compare::CompareArgs),
     /// Republish a recording on DDS, Zenoh and the UDP feeds at its original timing.
     Replay(replay::ReplayArgs),
+    /// Score a flagger's per-frame acceleration flags against a recording's truth.
+    Score(score::ScoreArgs),
+    /// The baseline acceleration flagger: flags frames from their GNSS velocities alone.
+    Flag(flag::FlagArgs),
 }
 
 /// Output formats of frame files.
@@ -106,5 +112,7 @@ pub fn run_cli(cli: Cli, ros: crate::transport::RosArgs) -> anyhow::Result<ExitC
         Command::Inspect(args) => inspect::run(args),
         Command::Replay(args) => replay::run(args, ros),
         Command::Compare(args) => compare::run(args),
+        Command::Score(args) => score::run(args),
+        Command::Flag(args) => flag::run(args),
     }
 }

@@ -9,7 +9,10 @@ pub mod scene;
 pub mod standard;
 
 pub use cdr::CdrError;
-pub use radiosonde::{FlightEvent, FlightState, Rs41Frame, Telemetry, WindField, WindFieldError};
+pub use radiosonde::{
+    FlightEvent, FlightState, FrameFlag, FrameTruth, Rs41Frame, Telemetry, WindField,
+    WindFieldError,
+};
 pub use registry::Registry;
 pub use scene::{tf2_msgs, visualization_msgs};
 pub use standard::{builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs};

@@ -7,7 +7,7 @@ use crate::msg::rosgraph_msgs::Clock;
 use crate::msg::sensor_msgs::{FluidPressure, Imu, NavSatFix, RelativeHumidity, Temperature};
 use crate::msg::tf2_msgs::TFMessage;
 use crate::msg::visualization_msgs::MarkerArray;
-use crate::msg::{FlightEvent, FlightState, Rs41Frame, Telemetry, WindField};
+use crate::msg::{FlightEvent, FlightState, FrameTruth, Rs41Frame, Telemetry, WindField};
 use crate::node::messages as m;
 use crate::node::scene;
 use crate::record::ChannelSpec;
@@ -49,11 +49,14 @@ pub enum Topic {
     /// `wind_field/rejected` (recorded only): wind fields that failed validation. Bytes that
     /// do not decode cannot be stored as a `WindField`; they are counted and reported as events.
     WindFieldRejected,
+    /// `frame_truth`: per frame, the radio's true acceleration peak, limit flag and time above
+    /// the limit for both quantities (ground truth for scoring flaggers; never in the downlink).
+    FrameTruth,
 }
 
 impl Topic {
     /// All topics, in a fixed order (the recording's channel order).
-    pub const ALL: [Topic; 15] = [
+    pub const ALL: [Topic; 16] = [
         Topic::Telemetry,
         Topic::Fix,
         Topic::Imu,
@@ -69,6 +72,7 @@ impl Topic {
         Topic::Tf,
         Topic::TfStatic,
         Topic::Markers,
+        Topic::FrameTruth,
     ];
 
     /// The name as declared (relative unless it starts with `/`).
@@ -89,6 +93,7 @@ impl Topic {
             Topic::Markers => "markers",
             Topic::WindField => "wind_field",
             Topic::WindFieldRejected => "wind_field/rejected",
+            Topic::FrameTruth => "frame_truth",
         }
     }
 
@@ -99,7 +104,8 @@ impl Topic {
             | Topic::Downlink
             | Topic::Events
             | Topic::WindField
-            | Topic::WindFieldRejected => QosKind::Reliable,
+            | Topic::WindFieldRejected
+            | Topic::FrameTruth => QosKind::Reliable,
             Topic::Clock => QosKind::Clock,
             Topic::TfStatic => QosKind::Latched,
             Topic::Tf | Topic::Markers => QosKind::Reliable,
@@ -123,6 +129,7 @@ impl Topic {
             Topic::Tf | Topic::TfStatic => TFMessage::TYPE_NAME,
             Topic::Markers => MarkerArray::TYPE_NAME,
             Topic::WindField | Topic::WindFieldRejected => WindField::TYPE_NAME,
+            Topic::FrameTruth => FrameTruth::TYPE_NAME,
         }
     }
 
@@ -186,6 +193,7 @@ pub fn emit(output: &Output, launch_utc_ns: i64, sink: &mut impl MessageSink) {
             sink.put(Topic::Temperature, ns, &m::temperature(f, stamp));
             sink.put(Topic::Humidity, ns, &m::humidity(f, stamp));
             sink.put(Topic::Downlink, ns, &m::rs41_frame(f, stamp));
+            sink.put(Topic::FrameTruth, ns, &m::frame_truth(f, stamp));
         }
         Output::Event { event, .. } => {
             if matches!(event, crate::twin::Event::Launch) {

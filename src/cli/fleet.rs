@@ -132,7 +132,7 @@ pub fn run(args: RunArgs, ros: RosArgs, path: &Path) -> anyhow::Result<ExitCode>
                 identity,
                 dds: None,
                 zenoh: None,
-                keep_running_after_burst: c.node.keep_running_after_burst,
+                keep_running_after_landing: c.node.keep_running_after_landing,
             };
             FleetMember {
                 loaded,

@@ -6,8 +6,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 pub mod compare;
 pub mod decode;
-pub mod fleet;
 pub mod flag;
+pub mod fleet;
 pub mod frames;
 pub mod inspect;
 pub mod log_filter;

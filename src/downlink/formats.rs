@@ -128,7 +128,6 @@ pub fn frame_second_bits(frame: &[u8], encoding: BitEncoding) -> Vec<u8> {
     bits
 }
 
-
 /// Lowest WAV sample rate the demodulator takes: two samples per 4800-baud symbol.
 pub const MIN_WAV_RATE_HZ: u32 = 9600;
 

@@ -18,8 +18,8 @@ pub struct DecodedTrack {
     pub burst_altitude_m: Option<f64>,
 }
 
-/// Flies `twin` to burst (or to `horizon_s` of simulated time), decoding each frame as it is
-/// sent; `each_chunk` sees the simulated time after every 10 s (for progress).
+/// Flies `twin` to the end of its flight (landing and the transmission after it) or to
+/// `horizon_s` of simulated time, decoding each frame as it is sent; `each_chunk` sees the simulated time after every 10 s (for progress).
 pub fn fly_decoded(
     twin: &mut Twin,
     horizon_s: Option<f64>,
@@ -35,6 +35,13 @@ pub fn fly_decoded(
         out.clear();
         twin.advance_to(t, &mut out)?;
         for o in &out {
+            if let Output::Event {
+                event: crate::twin::Event::Burst { altitude_m, .. },
+                ..
+            } = o
+            {
+                track.burst_altitude_m = Some(*altitude_m);
+            }
             if let Output::Frame(f) = o {
                 track.frames_sent += 1;
                 let json = decoder.decode(&f.frame.bytes).ok().and_then(|d| d.json);
@@ -55,8 +62,7 @@ pub fn fly_decoded(
             }
         }
         each_chunk(twin.time_s());
-        if let Some(crate::twin::Ended::Burst { altitude_m, .. }) = twin.ended() {
-            track.burst_altitude_m = Some(altitude_m);
+        if twin.ended().is_some() {
             break;
         }
         if t >= horizon {

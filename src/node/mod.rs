@@ -1,8 +1,8 @@
 //! The long-running node: a thin tokio layer that paces the flight, feeds it wind from the
 //! transports, and hands its outputs to the transports and the recorder.
 
-pub mod log_limit;
 pub mod fleet;
+pub mod log_limit;
 pub mod messages;
 pub mod pacing;
 pub mod run;

@@ -167,3 +167,87 @@ fn score_names_what_is_wrong_with_its_inputs() {
         "{err}"
     );
 }
+
+#[test]
+fn an_independent_live_flagger_is_scored_against_the_recording_of_the_same_run() {
+    use crate::interop_peers::{Peer, free_port, python};
+    use std::time::Duration;
+    let Some(py) = python("an_independent_live_flagger_is_scored_against_the_recording") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("live.mcap");
+    let flags = dir.path().join("live-flags.jsonl");
+    let port = free_port();
+    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/gusty-accel.yaml");
+    let node = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .arg("run")
+        .arg(&cfg)
+        .args(["--speed", "10", "--duration", "60", "--no-dds"])
+        .args(["--zenoh-port", &port.to_string()])
+        .arg("--record")
+        .arg(&rec)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let connect = format!("tcp/127.0.0.1:{port}");
+    let peer = Peer::spawn(
+        &py,
+        "flag_live.py",
+        &[
+            "--connect",
+            &connect,
+            "--count",
+            "30",
+            "--timeout",
+            "30",
+            "--out",
+            flags.to_str().unwrap(),
+        ],
+    );
+    let out = node.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (code, err) = peer.wait(Duration::from_secs(40));
+    assert_eq!(code, 0, "{err}");
+    let rows = std::fs::read_to_string(&flags).unwrap().lines().count() as u64;
+    let out = sondetwin(&[
+        "score",
+        "--truth",
+        rec.to_str().unwrap(),
+        "--flags",
+        flags.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for q in ["specific_force", "kinematic"] {
+        let s = &v[q];
+        let n = |k: &str| s[k].as_u64().unwrap();
+        // Every live frame is a frame of the recording; the ones the subscriber joined too late
+        // for are lost frames, left out of the counts.
+        assert_eq!(n("flag_rows"), rows, "{q}");
+        assert_eq!(n("unknown"), 0, "{q}");
+        assert_eq!(n("duplicates"), 0, "{q}");
+        assert_eq!(n("matched"), rows, "{q}");
+        assert_eq!(n("missing"), n("truth_frames") - rows, "{q}");
+        assert_eq!(
+            n("true_positives") + n("false_positives") + n("true_negatives") + n("false_negatives"),
+            rows,
+            "{q}"
+        );
+        println!(
+            "live Python flagger, {q}: {rows} of {} frames received; TP {} FP {} TN {} FN {}",
+            n("truth_frames"),
+            n("true_positives"),
+            n("false_positives"),
+            n("true_negatives"),
+            n("false_negatives")
+        );
+    }
+}

@@ -208,7 +208,7 @@ mod tests {
                 flag: true
             }
         );
-        assert_eq!(rows[1].flag, false);
+        assert!(!rows[1].flag);
     }
 
     #[test]

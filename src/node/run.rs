@@ -239,6 +239,9 @@ pub async fn run(
         loaded.config.downlink.tx_frequency_mhz * 1e6,
         loaded.config.seed,
     );
+    let stations = link.as_ref().map_or(0, |l| l.stations().count());
+    let mut tallies = vec![crate::link::StationTally::default(); stations];
+    let mut station_decoders = vec![Rs41Decoder::new(); stations];
     let mut lateness_s = Vec::new();
     while let Some((deadline, batch)) = out_rx.recv().await {
         let had_frame = batch
@@ -254,6 +257,17 @@ pub async fn run(
                             None => Some(f.frame.bytes.clone()),
                             Some(l) => {
                                 let got = l.receive(&f.frame.bytes, f.truth.position_enu_m);
+                                for ((g, tally), dec) in
+                                    got.iter().zip(&mut tallies).zip(&mut station_decoders)
+                                {
+                                    let ok = match &g.reception {
+                                        crate::link::Reception::Heard { on_air, .. } => {
+                                            dec.decode_on_air(on_air).is_ok()
+                                        }
+                                        crate::link::Reception::NotInView => false,
+                                    };
+                                    tally.count(f.t_s, g, ok);
+                                }
                                 let first = &got[0];
                                 feeds.set_snr_db(
                                     Some(first.budget.snr_db).filter(|s| s.is_finite()),
@@ -293,6 +307,22 @@ pub async fn run(
         // Publish lateness of each frame: from its wall-clock deadline to its last message out.
         if let (Some(d), true) = (deadline, had_frame) {
             lateness_s.push(Instant::now().saturating_duration_since(d).as_secs_f64());
+        }
+    }
+    if let Some(l) = &link {
+        for (st, t) in l.stations().zip(&tallies) {
+            tracing::info!(
+                "station {}: {} frames clean, {} repaired, {} lost ({} undecodable, {} below the horizon){}",
+                st.name,
+                t.clean,
+                t.repaired,
+                t.lost(),
+                t.undecodable,
+                t.not_in_view,
+                t.lost_since_t_s
+                    .map(|t| format!("; lost the sonde at t = {t:.0} s"))
+                    .unwrap_or_default()
+            );
         }
     }
     lateness_s.sort_by(f64::total_cmp);

@@ -938,3 +938,51 @@ fn battery_satellites_and_the_burst_kill_countdown_vary_as_on_a_real_sonde() {
         batt[0], batt[7199], first.1, first.0, last.1, last.0
     );
 }
+
+#[test]
+fn weak_frames_arrive_damaged_then_reed_solomon_gives_up_as_snr_falls() {
+    use sondetwin::downlink::decoder::Rs41Decoder;
+    use sondetwin::link::{GroundStation, LinkBudget, Receiver, Reception};
+    let frame = twin_frames(&[], 5.0).remove(3).frame.bytes;
+    let on_air = sondetwin::downlink::scramble::scrambled(&frame);
+    let mut rx = Receiver::new(GroundStation::default(), 7, 0);
+    let mut rows = Vec::new();
+    let mut decoded_at = Vec::new();
+    for snr in [14.0, 10.0, 9.0, 8.0, 7.0, 6.0, 5.0, 3.0] {
+        let budget = LinkBudget {
+            distance_m: 1.0,
+            elevation_deg: 0.0,
+            horizon_m: 1.0,
+            in_view: true,
+            path_loss_db: 0.0,
+            received_dbm: 0.0,
+            noise_dbm: 0.0,
+            snr_db: snr,
+        };
+        let (mut ok, mut repaired, mut errors) = (0, 0, 0);
+        for _ in 0..50 {
+            let Reception::Heard {
+                on_air: got,
+                byte_errors,
+            } = rx.receive(&on_air, &budget)
+            else {
+                unreachable!("in view")
+            };
+            errors += byte_errors;
+            if let Ok(d) = Rs41Decoder::new().decode_on_air(&got) {
+                assert_eq!(d.bytes, frame, "a frame decoded to other bytes");
+                ok += 1;
+                repaired += usize::from(byte_errors > 0);
+            }
+        }
+        decoded_at.push(ok);
+        rows.push(format!(
+            "SNR {snr:>4.1} dB: {ok:>2}/50 decoded ({repaired} repaired), {:.1} byte errors per frame",
+            errors as f64 / 50.0
+        ));
+    }
+    assert_eq!(decoded_at[0], 50, "clean at 14 dB");
+    assert_eq!(*decoded_at.last().unwrap(), 0, "nothing at 3 dB");
+    assert!(decoded_at.windows(2).all(|w| w[1] <= w[0] + 2), "{rows:?}");
+    println!("{}", rows.join("\n"));
+}

@@ -309,6 +309,9 @@ pub async fn run_on(
         loaded.config.downlink.tx_frequency_mhz * 1e6,
         loaded.config.seed,
     );
+    let stations = link.as_ref().map_or(0, |l| l.stations().count());
+    let mut tallies = vec![crate::link::StationTally::default(); stations];
+    let mut station_decoders = vec![Rs41Decoder::new(); stations];
     let mut lateness_s = Vec::new();
     let mut drops = DropReport::default();
     let mut status = super::status::Status::default();
@@ -328,6 +331,17 @@ pub async fn run_on(
                             None => Some(f.frame.bytes.clone()),
                             Some(l) => {
                                 let got = l.receive(&f.frame.bytes, f.truth.position_enu_m);
+                                for ((g, tally), dec) in
+                                    got.iter().zip(&mut tallies).zip(&mut station_decoders)
+                                {
+                                    let ok = match &g.reception {
+                                        crate::link::Reception::Heard { on_air, .. } => {
+                                            dec.decode_on_air(on_air).is_ok()
+                                        }
+                                        crate::link::Reception::NotInView => false,
+                                    };
+                                    tally.count(f.t_s, g, ok);
+                                }
                                 let first = &got[0];
                                 feeds.set_snr_db(
                                     Some(first.budget.snr_db).filter(|s| s.is_finite()),
@@ -377,6 +391,22 @@ pub async fn run_on(
     }
     drops.check(&mut sink, &counters, launch_ns, true);
     reporter.finish();
+    if let Some(l) = &link {
+        for (st, t) in l.stations().zip(&tallies) {
+            tracing::info!(
+                "station {}: {} frames clean, {} repaired, {} lost ({} undecodable, {} below the horizon){}",
+                st.name,
+                t.clean,
+                t.repaired,
+                t.lost(),
+                t.undecodable,
+                t.not_in_view,
+                t.lost_since_t_s
+                    .map(|t| format!("; lost the sonde at t = {t:.0} s"))
+                    .unwrap_or_default()
+            );
+        }
+    }
     lateness_s.sort_by(f64::total_cmp);
     let quantile = |q: f64| {
         lateness_s

@@ -74,6 +74,10 @@ fn leaves(path: &str, out: &mut Vec<String>) {
 /// Values to try for a leaf of unknown type, most specific first.
 const CANDIDATES: &[&str] = &[
     "true",
+    "402.5",
+    "[0.0, 3.0]",
+    "{nozzle_lift_kg: 0.65}",
+    "standard1976",
     "1",
     "20",
     "0.5",
@@ -115,6 +119,20 @@ fn yaml_of(key: &str, value: &str) -> String {
     text
 }
 
+/// Keys that exist only for a variant other than the default: they come with the variant
+/// named (`kind: constant`, `law: constant`, `fixed: {…}`), and that variant has no defaults
+/// of its own to keep.
+const VARIANT_KEYS: &[&str] = &[
+    "flight.atmosphere.temperature_k",
+    "flight.atmosphere.pressure_pa",
+    "flight.atmosphere.density_kgpm3",
+    "flight.atmosphere.viscosity_pas",
+    "flight.atmosphere.gravity_mps2",
+    "flight.balloon.model.fixed.diameter_m",
+    "flight.balloon.model.fixed.mass_kg",
+    "flight.balloon.drag.cd",
+];
+
 #[test]
 fn every_leaf_key_can_be_set_alone_with_set_and_in_yaml() {
     let mut keys = Vec::new();
@@ -134,7 +152,7 @@ fn every_leaf_key_can_be_set_alone_with_set_and_in_yaml() {
     assert!(keys.len() > 60, "only {} keys found: {keys:?}", keys.len());
     let mut failures = Vec::new();
     let mut set_with = Vec::new();
-    for key in &keys {
+    for key in keys.iter().filter(|k| !VARIANT_KEYS.contains(&k.as_str())) {
         let mut accepted = None;
         let mut errors = Vec::new();
         for v in CANDIDATES {
@@ -165,8 +183,10 @@ fn every_leaf_key_can_be_set_alone_with_set_and_in_yaml() {
         set_with.push(format!("{key}={v}"));
     }
     println!(
-        "{} leaf keys, each set alone with --set and in YAML",
-        keys.len()
+        "{} leaf keys found; {} set alone with --set and in YAML ({} belong to non-default variants)",
+        keys.len(),
+        set_with.len(),
+        VARIANT_KEYS.len()
     );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -160,6 +160,7 @@ fn fuzz_wind_validation_and_application_never_panic_and_valid_fields_fly() {
     let mut w = good_wind();
     w.gust_intensity_mps = WindField::MAX_GUST_INTENSITY_MPS;
     w.u_mps = vec![WindField::MAX_HORIZONTAL_SPEED_MPS; 4];
+    w.v_mps = vec![0.0; 4];
     t.apply_wind(&w).unwrap();
     let mut out = Vec::new();
     t.advance_to(5.0, &mut out)

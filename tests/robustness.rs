@@ -117,14 +117,16 @@ fn field(levels: usize, u: f64, gust: f64) -> WindField {
 
 /// The campaign's messages: what each is, and its bytes.
 fn campaign(rng: &mut ChaCha8Rng) -> Vec<(&'static str, Vec<u8>)> {
-    let mut out: Vec<(&'static str, Vec<u8>)> = Vec::new();
-    // The findings themselves.
-    out.push(("gust 1e6", field(2, 1.0, 1e6).to_cdr()));
-    out.push(("gust 100", field(2, 1.0, 100.0).to_cdr()));
-    out.push(("gust inf", field(2, 1.0, f64::INFINITY).to_cdr()));
-    for _ in 0..3 {
-        out.push(("1e6 levels", field(1_000_000, 1.0, f64::NAN).to_cdr()));
-    }
+    // The findings themselves; one message of 1e6 levels (32 MB of CDR) and two of 1e5 are
+    // refused by their size, unread.
+    let mut out: Vec<(&'static str, Vec<u8>)> = vec![
+        ("gust 1e6", field(2, 1.0, 1e6).to_cdr()),
+        ("gust 100", field(2, 1.0, 100.0).to_cdr()),
+        ("gust inf", field(2, 1.0, f64::INFINITY).to_cdr()),
+        ("1e6 levels", field(1_000_000, 1.0, f64::NAN).to_cdr()),
+        ("1e5 levels", field(100_000, 1.0, f64::NAN).to_cdr()),
+        ("1e5 levels", field(100_000, 1.0, f64::NAN).to_cdr()),
+    ];
     out.push(("2049 levels", field(2049, 1.0, f64::NAN).to_cdr()));
     let good = field(40, 5.0, f64::NAN).to_cdr();
     for i in 0..12_000 {

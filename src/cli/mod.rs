@@ -76,7 +76,10 @@ pub fn init_tracing(verbose: u8, quiet: bool) {
         tracing_subscriber::EnvFilter::new(format!(
             // cdr_encoding warns about each malformed message it is given; the node reports
             // those inputs itself (rate-limited, counted, as events).
-            "{default},rustdds=warn,ros2_client=warn,zenoh=warn,zenoh_transport=warn,cdr_encoding=error"
+            // rustdds stays at error: its warnings come by the hundred in a normal run (a test
+            // that piped stderr without reading it stalled the node); its known harmless
+            // errors are dropped by text below, the rest shown.
+            "{default},rustdds=error,ros2_client=warn,zenoh=warn,zenoh_transport=warn,cdr_encoding=error"
         ))
     });
     use tracing_subscriber::layer::SubscriberExt;

@@ -102,6 +102,7 @@ const CANDIDATES: &[&str] = &[
     "none",
     "g",
     "specific_force",
+    "simulation",
     "1.0",
 ];
 

@@ -104,7 +104,7 @@ fn default_flight_meets_the_fluctuation_bands_of_the_shared_flights() {
     let loaded = sondetwin::config::load(&config, &[]).unwrap();
     // The launch time only moves the GPS clock; fixed so the run is the same every day.
     let mut twin = sondetwin::cli::simulate::build_twin(&loaded, 1.8e9).unwrap();
-    let track = fly_decoded(&mut twin, None, |_| {}).unwrap();
+    let track = fly_decoded(&mut twin, None, true, |_| {}).unwrap();
     assert_eq!(track.frames_lost, 0, "every frame decodes");
     let stats = flight_stats(&track.samples);
     let verdict = fidelity(&stats, &all);

@@ -8,7 +8,11 @@ use sondetwin::config;
 fn configs() -> Vec<std::path::PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config");
     let mut out = Vec::new();
-    for dir in [root.clone(), root.join("validation"), root.join("scenarios")] {
+    for dir in [
+        root.clone(),
+        root.join("validation"),
+        root.join("scenarios"),
+    ] {
         for e in std::fs::read_dir(&dir).unwrap() {
             let p = e.unwrap().path();
             if p.extension().is_some_and(|x| x == "yaml") {

@@ -376,7 +376,7 @@ fn two_nodes_in_one_second(with_router: bool) {
     assert_eq!(files.len(), 2, "two recordings: {files:?}");
     for (file, ns) in files.iter().zip(["sonde_a", "sonde_b"]) {
         let name = file.file_name().unwrap().to_string_lossy().into_owned();
-        assert!(name.starts_with(&format!("{ns}-S2000001-")), "{name}");
+        assert!(name.starts_with(&format!("{ns}-T")), "{name}");
         let topic = format!("/{ns}/telemetry");
         let frames: Vec<u32> = recorded::<Telemetry>(file, &topic)
             .iter()

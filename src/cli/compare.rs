@@ -101,7 +101,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let bar = std::io::stderr().is_terminal().then(|| {
         indicatif::ProgressBar::new_spinner().with_message("flying the twin (simulated s)")
     });
-    let track = fly_decoded(&mut twin, None, |t| {
+    let track = fly_decoded(&mut twin, None, false, |t| {
         if let Some(b) = &bar {
             b.set_position(t as u64);
         }

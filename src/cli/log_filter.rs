@@ -30,28 +30,44 @@ pub struct DropKnownNoise;
 
 impl<S: Subscriber> Layer<S> for DropKnownNoise {
     fn event_enabled(&self, event: &Event<'_>, _ctx: Context<'_, S>) -> bool {
+        // rustdds logs through the `log` crate: such events arrive with the target `log` and
+        // the crate's own target in their `log.target` field.
         let target = event.metadata().target();
-        if !KNOWN_NOISE.iter().any(|(t, _)| target.starts_with(t)) {
+        let from_log = target == "log";
+        if !from_log && !KNOWN_NOISE.iter().any(|(t, _)| target.starts_with(t)) {
             return true;
         }
-        let mut message = MessageText(String::new());
-        event.record(&mut message);
-        !is_known_noise(target, &message.0)
+        let mut text = MessageText::default();
+        event.record(&mut text);
+        let target = if from_log {
+            text.log_target.as_str()
+        } else {
+            target
+        };
+        !is_known_noise(target, &text.message)
     }
 }
 
-struct MessageText(String);
+#[derive(Default)]
+struct MessageText {
+    message: String,
+    log_target: String,
+}
 
 impl Visit for MessageText {
     fn record_str(&mut self, field: &Field, value: &str) {
-        if field.name() == "message" {
-            self.0 = value.to_owned();
+        match field.name() {
+            "message" => self.message = value.to_owned(),
+            "log.target" => self.log_target = value.to_owned(),
+            _ => {}
         }
     }
 
     fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
-        if field.name() == "message" {
-            self.0 = format!("{value:?}");
+        match field.name() {
+            "message" => self.message = format!("{value:?}"),
+            "log.target" => self.log_target = format!("{value:?}"),
+            _ => {}
         }
     }
 }

@@ -128,7 +128,7 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
             crate::record::naming::default_name(
                 Path::new(&c.record.dir),
                 &identity.namespace,
-                &c.downlink.serial,
+                &twin.setup().downlink.serial,
                 started_ns,
             )
         }))

@@ -18,11 +18,13 @@ pub struct DecodedTrack {
     pub burst_altitude_m: Option<f64>,
 }
 
-/// Flies `twin` to the end of its flight (landing and the transmission after it) or to
-/// `horizon_s` of simulated time, decoding each frame as it is sent; `each_chunk` sees the simulated time after every 10 s (for progress).
+/// Flies `twin` to the end of its flight (landing and the transmission after it; with
+/// `ascent_only`, to the burst) or to `horizon_s` of simulated time, decoding each frame as it
+/// is sent; `each_chunk` sees the simulated time after every 10 s (for progress).
 pub fn fly_decoded(
     twin: &mut Twin,
     horizon_s: Option<f64>,
+    ascent_only: bool,
     mut each_chunk: impl FnMut(f64),
 ) -> Result<DecodedTrack, TwinError> {
     let horizon = horizon_s.unwrap_or(f64::INFINITY);
@@ -62,7 +64,7 @@ pub fn fly_decoded(
             }
         }
         each_chunk(twin.time_s());
-        if twin.ended().is_some() {
+        if twin.ended().is_some() || (ascent_only && track.burst_altitude_m.is_some()) {
             break;
         }
         if t >= horizon {

@@ -205,6 +205,7 @@ any_message!(
     WindField(WindField),
     TFMessage(crate::msg::tf2_msgs::TFMessage),
     MarkerArray(crate::msg::visualization_msgs::MarkerArray),
+    FrameTruth(crate::msg::FrameTruth),
 );
 
 impl AnyMessage {
@@ -230,6 +231,7 @@ impl AnyMessage {
             AnyMessage::FlightEvent(m) => shift(&mut m.header.stamp, delta_ns),
             AnyMessage::Clock(m) => shift(&mut m.clock, delta_ns),
             AnyMessage::WindField(m) => shift(&mut m.header.stamp, delta_ns),
+            AnyMessage::FrameTruth(m) => shift(&mut m.header.stamp, delta_ns),
             AnyMessage::TFMessage(m) => {
                 for t in &mut m.transforms {
                     shift(&mut t.header.stamp, delta_ns);

@@ -193,10 +193,26 @@ async fn wind_campaign_over_zenoh_every_message_is_accounted_for_and_the_flight_
     let port = free_port();
     let (speed, duration) = (10.0, 60.0);
     let started = Instant::now();
+    // The default train with the turbulence default.yaml had before the fluctuation models
+    // were calibrated: cheap enough that speed 10 is reachable on CI's two shared cores, so a
+    // slowdown measures the campaign, not the cost of the calibrated physics.
     let (mut child, log) = spawn_node(
         &rec,
         port,
-        &["--speed", "10", "--duration", &duration.to_string()],
+        &[
+            "--speed",
+            "10",
+            "--duration",
+            &duration.to_string(),
+            "--set",
+            "flight.wind.gusts.sigma_mps=0.3",
+            "--set",
+            "flight.wind.gusts.vertical_ratio=1.0",
+            "--set",
+            "flight.wind.vertical.enabled=false",
+            "--set",
+            "flight.balloon.wake.enabled=false",
+        ],
     );
     let pid = child.id();
 

@@ -231,6 +231,25 @@ pub fn render_png(
     if series.t_s.is_empty() {
         return Err(PlotError::Empty);
     }
+    let span = series.t_s.last().unwrap() - series.t_s[0];
+    let layout = match layout {
+        Layout::Auto if span <= 600.0 => Layout::Paper,
+        Layout::Auto => Layout::Flight,
+        other => other,
+    };
+    render_into_png(path, size, |root| match layout {
+        Layout::Paper => draw_paper(root, series),
+        _ => draw_flight(root, series),
+    })
+}
+
+/// The one way every figure becomes a PNG: a font, a white `size`-pixel canvas at `path`,
+/// `draw` on it, and every drawing or encoding error named with the file.
+pub(crate) fn render_into_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area<'_>) -> DrawResult,
+) -> Result<(), PlotError> {
     ensure_font()?;
     let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
         path: path.display().to_string(),
@@ -238,23 +257,13 @@ pub fn render_png(
     };
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(&e))?;
-    let span = series.t_s.last().unwrap() - series.t_s[0];
-    let layout = match layout {
-        Layout::Auto if span <= 600.0 => Layout::Paper,
-        Layout::Auto => Layout::Flight,
-        other => other,
-    };
-    match layout {
-        Layout::Paper => draw_paper(&root, series),
-        _ => draw_flight(&root, series),
-    }
-    .map_err(|e| draw_err(&e))?;
+    draw(&root).map_err(|e| draw_err(&e))?;
     root.present().map_err(|e| draw_err(&e))?;
     Ok(())
 }
 
-type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
+pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+pub(crate) type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {

@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use super::Sample;
 use super::stats::FlightStats;
-use crate::plot::{PlotError, ensure_font};
+use crate::plot::{DrawResult, PlotError, render_into_png};
 
 /// One flight to draw.
 pub struct Profile<'a> {
@@ -30,19 +30,8 @@ pub fn render_compare_png(
     if profiles.iter().all(|p| p.samples.is_empty()) {
         return Err(PlotError::Empty);
     }
-    ensure_font()?;
-    let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    };
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
-    draw(&root, profiles).map_err(|e| draw_err(&*e))?;
-    root.present().map_err(|e| draw_err(&e))?;
-    Ok(())
+    render_into_png(path, size, |root| draw(root, profiles))
 }
-
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 fn draw(
     root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,

@@ -7,7 +7,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::flagging::score::TruthFrame;
-use crate::plot::{PlotError, ensure_font};
+use crate::plot::{PlotError, render_into_png};
 
 /// One panel: a quantity's name, its limit (m/s²) and its truth frames.
 pub struct Panel<'a> {
@@ -30,19 +30,13 @@ pub fn render(
     if panels.iter().all(|p| p.truth.is_empty()) {
         return Err(PlotError::Empty);
     }
-    ensure_font()?;
-    let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    };
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
-    let areas = root.split_evenly((panels.len().max(1), 1));
-    for (panel, area) in panels.iter().zip(&areas) {
-        draw_panel(area, panel, flags).map_err(|e| draw_err(&e))?;
-    }
-    root.present().map_err(|e| draw_err(&e))?;
-    Ok(())
+    render_into_png(path, size, |root| {
+        let areas = root.split_evenly((panels.len().max(1), 1));
+        for (panel, area) in panels.iter().zip(&areas) {
+            draw_panel(area, panel, flags)?;
+        }
+        Ok(())
+    })
 }
 
 fn draw_panel(

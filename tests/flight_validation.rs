@@ -266,16 +266,7 @@ const SNAP_S: f64 = 10.0;
 /// Runs a flight to burst; returns the burst (altitude, time), the ascent bins, the worst
 /// | |ε|² − 1 |, the smallest slab length used from [`SNAP_S`] after the payout on, and the
 /// solver stats.
-fn fly_to_burst(
-    p: &FlightParams,
-    seed: u64,
-) -> (
-    (f64, f64),
-    Vec<AscentBin>,
-    f64,
-    f64,
-    sondetwin::solver::SolverStats,
-) {
+fn fly_to_burst(p: &FlightParams, seed: u64) -> ToBurst {
     let mut f = Flight::new(p.clone(), seed).unwrap();
     let mut worst_norm = 0.0f64;
     let mut min_dt = f64::INFINITY;
@@ -349,17 +340,33 @@ fn fly_to_burst(
     (burst, bins, worst_norm, min_dt, f.stats())
 }
 
+/// What [`fly_to_burst`] returns.
+type ToBurst = (
+    (f64, f64),
+    Vec<AscentBin>,
+    f64,
+    f64,
+    sondetwin::solver::SolverStats,
+);
+
+/// The default flight to burst (seed 1), flown once for the tests that read it: a minute of
+/// the suite's time each.
+fn default_flight_to_burst() -> &'static ToBurst {
+    static FLOWN: std::sync::OnceLock<ToBurst> = std::sync::OnceLock::new();
+    FLOWN.get_or_init(|| fly_to_burst(&FlightParams::default(), 1))
+}
+
 #[test]
 fn default_flight_ascends_at_4_to_9_mps_bursts_at_25_to_35_km_and_stays_normalised() {
-    let p = FlightParams::default();
-    let (burst, bins, worst_norm, min_dt, stats) = fly_to_burst(&p, 1);
+    let (burst, bins, worst_norm, min_dt, stats) = default_flight_to_burst();
+    let (burst, worst_norm, min_dt) = (*burst, *worst_norm, *min_dt);
     println!(
         "default flight: burst at {:.0} m after {:.0} s; max | |ε|²−1 | {worst_norm:.2e}; \
          smallest slab from 10 s after the payout {min_dt} s; {stats:?}",
         burst.0, burst.1
     );
     println!("500-m bins (lower edge km: radio mean / closed-form terminal m/s, ball Re):");
-    for b in &bins {
+    for b in bins.iter() {
         println!(
             "  {:5.1}: {:.2} / {:.2}  Re {:.2e}",
             b.z0_m / 1e3,
@@ -377,12 +384,12 @@ fn default_flight_ascends_at_4_to_9_mps_bursts_at_25_to_35_km_and_stays_normalis
     );
     // The simulated climb is the physics of the model: with the smooth drag law (issue 9)
     // every bin's mean is the closed-form terminal rate, the drag transition included.
-    for b in &bins {
+    for b in bins.iter() {
         assert!((b.mean_mps / b.terminal_mps - 1.0).abs() < 0.03, "{b:?}");
     }
     // The band; `default_flight_ascent_rate_stays_within_4_to_9_mps_up_to_burst` checks it
     // alone.
-    for b in &bins {
+    for b in bins.iter() {
         assert!(b.mean_mps > 4.0 && b.mean_mps < 9.0, "{b:?}");
     }
 }
@@ -398,7 +405,7 @@ fn default_flight_ascends_at_4_to_9_mps_bursts_at_25_to_35_km_and_stays_normalis
 /// former linear drag law dipped by 1.1 m/s at its transition).
 #[test]
 fn default_flight_ascent_rate_stays_within_4_to_9_mps_up_to_burst() {
-    let (_, bins, ..) = fly_to_burst(&FlightParams::default(), 1);
+    let (_, bins, ..) = default_flight_to_burst();
     // 1 km bands from pairs of 500 m bins (1 km over the sum of the two crossing times); the
     // first 500 m bin is skipped by `fly_to_burst`, so the bands start at 500 m.
     let bands: Vec<(f64, f64)> = bins
@@ -417,7 +424,7 @@ fn default_flight_ascent_rate_stays_within_4_to_9_mps_up_to_burst() {
         let change = (w[1].1 - w[0].1).abs();
         assert!(change < 0.4, "{:?} -> {:?}: {change:.2} m/s", w[0], w[1]);
     }
-    for b in &bins {
+    for b in bins.iter() {
         assert!(b.mean_mps > 4.0 && b.mean_mps < 9.0, "{b:?}");
     }
 }
@@ -651,7 +658,9 @@ pub fn peak_specific_force_g(p: &FlightParams, seed: u64, seconds: f64, window_s
 #[test]
 fn gusty_launch_exceeds_2_g_in_some_intervals_and_not_in_others() {
     let window = 30.0;
-    let peaks = peak_specific_force_g(&FlightParams::gusty_accel(), 7, 600.0, window);
+    // Ten windows: the snap and gusty windows on both sides of 2 g (600 s showed nothing more
+    // and cost a minute of the suite).
+    let peaks = peak_specific_force_g(&FlightParams::gusty_accel(), 7, 300.0, window);
     println!(
         "gusty launch, peak |specific force| per 30 s (g): {:?}",
         peaks

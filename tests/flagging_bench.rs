@@ -251,3 +251,49 @@ fn an_independent_live_flagger_is_scored_against_the_recording_of_the_same_run()
         );
     }
 }
+
+/// Issue 14's convergence claim for the whole library: every scenario flown at its step and
+/// at half of it has the same exceedance events, each moved by at most one frame at either
+/// end, and no frame's truth differs except where such an end moved.
+#[test]
+fn every_scenario_s_truth_converges_when_the_step_is_halved() {
+    use sondetwin::downlink::accel_flag::AccelQuantity;
+    use sondetwin::flagging::scenario::{Convergence, configured_step_s, fly, scenario_files};
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/scenarios");
+    let files = scenario_files(&dir).unwrap();
+    assert!(files.len() >= 7, "{files:?}");
+    let mut wrong = Vec::new();
+    for path in &files {
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        let dt = configured_step_s(path).unwrap();
+        let start = std::time::Instant::now();
+        let coarse = fly(path, dt).unwrap();
+        let fine = fly(path, dt / 2.0).unwrap();
+        assert!(!coarse.truth.is_empty(), "{name}: no frames");
+        for q in [AccelQuantity::SpecificForce, AccelQuantity::Kinematic] {
+            let c = Convergence::of(&coarse, &fine, q);
+            println!(
+                "{name} {q:?}: {:.0} s at Δt {dt} and {} ({:.1} s wall): events {:?} vs {:?}, frames differing {:?}",
+                coarse.sim_s,
+                dt / 2.0,
+                start.elapsed().as_secs_f64(),
+                c.coarse_events,
+                c.fine_events,
+                c.differing_frames
+            );
+            let ends: Vec<u32> = c
+                .coarse_events
+                .iter()
+                .chain(&c.fine_events)
+                .flat_map(|e| [e.0, e.1])
+                .collect();
+            let at_an_end = |n: &u32| ends.iter().any(|e| e.abs_diff(*n) <= 1);
+            if c.largest_event_shift().is_none_or(|s| s > 1)
+                || !c.differing_frames.iter().all(at_an_end)
+            {
+                wrong.push(format!("{name} {q:?}: {c:?}"));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{wrong:#?}");
+}

@@ -16,4 +16,4 @@ radiosonde_twin:
           turbulence_altitudes_m: [0.0, 20000.0]
           turbulence_sigma_mps: [2.5, 2.5]
     accel_flag: {limit: 2.0, unit: g, quantity: specific_force}
-    node: {duration_s: 600.0}
+    node: {duration_s: 60.0}

@@ -6,5 +6,6 @@ pub mod baseline;
 pub mod figure;
 pub mod flags_file;
 pub mod recorded;
+pub mod scenario;
 pub mod score;
 pub mod truth;

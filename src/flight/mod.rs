@@ -53,6 +53,10 @@
 //!   string's snap and after the burst the slabs are held at
 //!   [`FlightParams::event_step_s`] for [`FlightParams::event_window_s`], so the radio's
 //!   bounce on the string (about 0.2 s) is resolved whatever the nominal Δt.
+//! - **A failure**: `flight.failure` breaks one string element at a configured instant
+//!   ([`failure`]): a slab ends there, the element carries no force from then on, the slabs
+//!   are held short as after the burst, and the radio's touchdown ends the flight even before
+//!   a burst.
 //! - **Accelerations** reported (state, IMU, frame peaks, flags) are solved from the equations
 //!   of motion at the converged (t, q, q̇), one banded solve with the mass matrix: the slab
 //!   polynomial's q̈ is of degree p − 2 and its peaks do not converge with Δt.
@@ -60,10 +64,12 @@
 //!   straddles that time, so a run with recorded wind inputs replays bit for bit.
 
 pub mod descent;
+pub mod failure;
 pub mod model;
 pub mod params;
 
 pub use descent::{DescentParams, Landing, ParachuteParams};
+pub use failure::{FailureParams, LineBreak};
 pub use model::{FlightSystem, rotation};
 pub use params::{BallModel, BallParams, FlightParams, InitialParams, RadioParams, StringParams};
 
@@ -136,6 +142,15 @@ pub enum StepOutcome {
     /// The radio touched the ground during this step; from now on it lies still and steps
     /// only advance the time.
     Landed(Landing),
+    /// The line broke ([`failure`]) at the start of this step, which did not advance the time.
+    LineBreak {
+        /// Simulation time, s.
+        time_s: f64,
+        /// The element that broke, from the radio's end.
+        element: usize,
+        /// Altitude of the radio, m.
+        altitude_m: f64,
+    },
 }
 
 /// Pose and motion of a rigid body.
@@ -287,6 +302,7 @@ impl Flight {
             });
         }
         params.solver.validate()?;
+        params.failure.validate(s.elements)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let wind = params
             .wind
@@ -384,6 +400,7 @@ impl Flight {
             balloon,
             params: params.clone(),
             descent: None,
+            line_break: None,
         };
         // Initial placement: straight string, statically stretched by the radio's weight.
         let n = s.elements;
@@ -516,6 +533,13 @@ impl Flight {
             return Ok(StepOutcome::Advanced);
         }
         let t = self.time_s();
+        let pending_break = match self.sys.line_break {
+            None => self.sys.params.failure.line_break_at_s,
+            Some(_) => None,
+        };
+        if let Some(tb) = pending_break.filter(|tb| t >= tb - 1e-9) {
+            return Ok(self.break_line(t.max(tb)));
+        }
         while let Some((tw, _)) = self.pending_wind.first() {
             if *tw <= t + 1e-9 {
                 let (_, w) = self.pending_wind.remove(0);
@@ -535,6 +559,9 @@ impl Flight {
         if !self.deployed {
             t_stop = t_stop.min(t_deploy);
         }
+        if let Some(tb) = pending_break {
+            t_stop = t_stop.min(tb);
+        }
         if t < self.refine_until_s {
             t_stop = t_stop.min(t + self.sys.params.event_step_s);
         }
@@ -553,6 +580,12 @@ impl Flight {
         let z_top = self.solver.positions()[bi + 2];
         let (q, v) = (self.solver.positions(), self.solver.velocities());
         let rate = Self::air_speed(&self.sys, q, v, now);
+        if self.sys.descent.is_none() && self.sys.line_break.is_some() {
+            // Broken loose before the burst: the radio falls alone.
+            if let Some(landing) = self.touchdown() {
+                return Ok(self.land(landing, now));
+            }
+        }
         if let Some(d) = &mut self.sys.descent {
             // The travel grew at the rate the step assumed; the next step grows it at today's.
             let inflating = d.parachute.is_some() && !d.parachute_open();
@@ -564,13 +597,7 @@ impl Flight {
                 self.solver.invalidate_jacobian();
             }
             if let Some(landing) = self.touchdown() {
-                let mut snap = self.snapshot_at(landing.time_s);
-                snap.radio.velocity_mps = [0.0; 3];
-                snap.radio.acceleration_mps2 = [0.0; 3];
-                snap.radio.angular_velocity_radps = [0.0; 3];
-                snap.radio.position_m = landing.position_m;
-                self.ground = Some((landing, Box::new(snap), now));
-                return Ok(StepOutcome::Landed(landing));
+                return Ok(self.land(landing, now));
             }
             if !self.parachute_reported && self.sys.descent.is_some_and(|d| d.parachute_open()) {
                 self.parachute_reported = true;
@@ -621,6 +648,36 @@ impl Flight {
             }
         }
         Ok(StepOutcome::Advanced)
+    }
+
+    /// Lays the radio on the ground at its touchdown; `now` is the end of the last slab.
+    fn land(&mut self, landing: Landing, now: f64) -> StepOutcome {
+        let mut snap = self.snapshot_at(landing.time_s);
+        snap.radio.velocity_mps = [0.0; 3];
+        snap.radio.acceleration_mps2 = [0.0; 3];
+        snap.radio.angular_velocity_radps = [0.0; 3];
+        snap.radio.position_m = landing.position_m;
+        self.ground = Some((landing, Box::new(snap), now));
+        StepOutcome::Landed(landing)
+    }
+
+    /// Breaks the line at `t` (the solver's time): the element carries nothing from now on,
+    /// and the slabs are held short while the pieces jerk loose.
+    fn break_line(&mut self, t: f64) -> StepOutcome {
+        let element = self.sys.params.failure.element(self.sys.n_el);
+        self.sys.line_break = Some(LineBreak { time_s: t, element });
+        self.solver.invalidate_jacobian();
+        self.refine_until_s = self.refine_until_s.max(t + self.sys.params.event_window_s);
+        StepOutcome::LineBreak {
+            time_s: t,
+            element,
+            altitude_m: self.solver.positions()[RADIO + 2],
+        }
+    }
+
+    /// When the line broke, if it has.
+    pub fn line_break(&self) -> Option<LineBreak> {
+        self.sys.line_break
     }
 
     /// Whether the balloon is within 0.5 % of its burst diameter (before the burst).
@@ -834,7 +891,11 @@ impl Flight {
         let l0 = len / n as f64;
         let tensions = nodes
             .windows(2)
-            .map(|w| {
+            .enumerate()
+            .map(|(e, w)| {
+                if !failure::carries_force(sys.line_break, e) {
+                    return 0.0;
+                }
                 let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
                 let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                 model::string_tension(l / l0 - 1.0, sys.params.string.axial_stiffness_n)

@@ -273,6 +273,8 @@ pub struct FlightSystem {
     pub(crate) descent: Option<Descent>,
     /// The balloon's wake force, if on (a function of the ball's state: exact Jacobian).
     pub(crate) wake: Option<crate::physics::wake::Wake>,
+    /// The broken string element, once the line has broken ([`super::failure`]).
+    pub(crate) line_break: Option<super::failure::LineBreak>,
 }
 
 pub(crate) const RADIO: usize = 0;
@@ -373,10 +375,14 @@ impl FlightSystem {
     fn element_forces<T: Scalar>(
         &self,
         t: f64,
+        element: usize,
         l0: f64,
         pa: &PointK<T>,
         pb: &PointK<T>,
     ) -> [V3<T>; 2] {
+        if !super::failure::carries_force(self.line_break, element) {
+            return [[T::from(0.0); 3]; 2];
+        }
         let sp = &self.params.string;
         let d = sub(pb[0], pa[0]);
         let l = dot(d, d).sqrt();
@@ -430,11 +436,15 @@ impl FlightSystem {
     fn element_jacobian(
         &self,
         t: f64,
+        element: usize,
         l0: f64,
         pa: &PointK<f64>,
         pb: &PointK<f64>,
     ) -> ([V3<f64>; 2], [[[f64; 18]; 3]; 2]) {
-        let forces = self.element_forces(t, l0, pa, pb);
+        if !super::failure::carries_force(self.line_break, element) {
+            return ([[0.0; 3]; 2], [[[0.0; 18]; 3]; 2]);
+        }
+        let forces = self.element_forces(t, element, l0, pa, pb);
         let sp = &self.params.string;
         let d = sub(pb[0], pa[0]);
         let l = dot(d, d).sqrt();
@@ -578,12 +588,13 @@ impl FlightSystem {
     fn element_forces_chained<const N: usize>(
         &self,
         t: f64,
+        element: usize,
         l0: f64,
         pa: &PointK<DualSVec64<N>>,
         pb: &PointK<DualSVec64<N>>,
     ) -> [V3<DualSVec64<N>>; 2] {
         let re = |p: &PointK<DualSVec64<N>>| p.map(|v| v.map(|x| x.re));
-        let (forces, jac) = self.element_jacobian(t, l0, &re(pa), &re(pb));
+        let (forces, jac) = self.element_jacobian(t, element, l0, &re(pa), &re(pb));
         let inputs: [&DualSVec64<N>; 18] = std::array::from_fn(|j| {
             if j < 9 {
                 &pa[j / 3][j % 3]
@@ -767,7 +778,7 @@ impl FlightSystem {
         let mut f_radio = [zero; 3];
         for e in 0..n_el {
             let pb = if e + 1 == n_el { bk.p } else { node(e + 1) };
-            let [fa, fb] = self.element_forces(t, parts.l0, &pa, &pb);
+            let [fa, fb] = self.element_forces(t, e, parts.l0, &pa, &pb);
             if e == 0 {
                 f_radio = fa;
             } else {
@@ -819,7 +830,7 @@ impl FlightSystem {
                     seeded::<30, 3>(get3(v, i1), 24),
                     seeded::<30, 3>(get3(a, i1), 27),
                 ];
-                let [fa, fb] = self.element_forces_chained(t, parts.l0, &rk.p, &p1);
+                let [fa, fb] = self.element_forces_chained(t, 0, parts.l0, &rk.p, &p1);
                 let rows = self.radio_rows(t, &parts, &rk, fa, p1[1]);
                 for (c, row) in rows.iter().enumerate() {
                     r[RADIO + c] = row.re;
@@ -846,7 +857,7 @@ impl FlightSystem {
                     seeded::<30, 7>(get7(v, bi), 16),
                     ba,
                 );
-                let [fa, fb] = self.element_forces_chained(t, parts.l0, &pa, &bk.p);
+                let [fa, fb] = self.element_forces_chained(t, e, parts.l0, &pa, &bk.p);
                 let rows = self.ball_rows(t, &parts, &bk, fb, ba);
                 for (c, row) in rows.iter().enumerate() {
                     r[bi + c] = row.re;
@@ -861,7 +872,7 @@ impl FlightSystem {
                 let cols = layout::<18>(&[(ia, 3, 0b111), (ib, 3, 0b111)]);
                 let pa = [get3(q, ia), get3(v, ia), get3(a, ia)];
                 let pb = [get3(q, ib), get3(v, ib), get3(a, ib)];
-                let ([fa, fb], jac) = self.element_jacobian(t, parts.l0, &pa, &pb);
+                let ([fa, fb], jac) = self.element_jacobian(t, e, parts.l0, &pa, &pb);
                 for (je, row0) in jac.iter().zip([ia, ib]) {
                     for (c, jr) in je.iter().enumerate() {
                         scatter_row(d, row0 + c, jr, -1.0, &cols);

@@ -215,6 +215,8 @@ pub struct FlightParams {
     pub parachute: Option<ParachuteParams>,
     /// Burst, descent and the ground ([`DescentParams`]).
     pub descent: DescentParams,
+    /// A failure to fly, the line breaking ([`super::failure::FailureParams`]; default: none).
+    pub failure: super::failure::FailureParams,
     /// Wind CSV text for `wind.kind: table` (not from YAML; the caller reads the file).
     #[serde(skip)]
     pub wind_table_csv: Option<String>,
@@ -237,6 +239,7 @@ impl Default for FlightParams {
             event_window_s: 8.0,
             parachute: Some(ParachuteParams::default()),
             descent: DescentParams::default(),
+            failure: Default::default(),
             wind_table_csv: None,
         }
     }

@@ -77,6 +77,7 @@ impl FlightEvent {
     pub const SHUTDOWN: u8 = 6;
     pub const PARACHUTE_OPEN: u8 = 7;
     pub const LANDED: u8 = 8;
+    pub const LINE_BREAK: u8 = 9;
 }
 
 /// `radiosonde_msgs/msg/FrameTruth`: one frame's acceleration truth, for scoring flaggers.

@@ -261,6 +261,14 @@ pub fn flight_event(event: &Event, stamp: Time) -> FlightEvent {
             f64::NAN,
             format!("parachute open at {altitude_m:.0} m"),
         ),
+        Event::LineBreak {
+            element,
+            altitude_m,
+        } => (
+            FlightEvent::LINE_BREAK,
+            f64::NAN,
+            format!("line broke at element {element} from the radio, radio at {altitude_m:.0} m"),
+        ),
         Event::Landed {
             position_m: [x, y, z],
             touchdown_speed_mps,

@@ -83,6 +83,8 @@ pub struct Inspection {
     pub parachute_open: Option<Burst>,
     /// The landing, if recorded (altitude of the radio).
     pub landing: Option<Burst>,
+    /// The line's break, if recorded (altitude of the radio).
+    pub line_break: Option<Burst>,
     /// Highest acceleration of the radio (the largest of the sources present).
     pub peak_acceleration: Option<Peak>,
     /// The acceleration limit, m/s², from the exceedance events' text.
@@ -102,6 +104,7 @@ fn event_name(kind: u8) -> &'static str {
         FlightEvent::BURST => "burst",
         FlightEvent::PARACHUTE_OPEN => "parachute_open",
         FlightEvent::LANDED => "landed",
+        FlightEvent::LINE_BREAK => "line_break",
         FlightEvent::WIND_REJECTED => "wind_rejected",
         FlightEvent::SHUTDOWN => "shutdown",
         _ => "unknown",
@@ -158,7 +161,7 @@ pub fn inspect(rec: &Recording) -> Inspection {
     let mut exceedances: Vec<Exceedance> = Vec::new();
     let mut limit = None;
     let mut burst = None;
-    let (mut parachute_open, mut landing) = (None, None);
+    let (mut parachute_open, mut landing, mut line_break) = (None, None, None);
     let mut peak: Option<Peak> = None;
     let raise = |p: Peak, peak: &mut Option<Peak>| {
         if p.mps2.is_finite() && peak.as_ref().is_none_or(|q| p.mps2 > q.mps2) {
@@ -235,6 +238,17 @@ pub fn inspect(rec: &Recording) -> Inspection {
                     detail: e.detail.clone(),
                 });
             }
+            FlightEvent::LINE_BREAK if line_break.is_none() => {
+                let altitude_m = states
+                    .iter()
+                    .min_by_key(|(ts, _)| ts.abs_diff(*t))
+                    .map(|(_, s)| s.radio_pose.position.z);
+                line_break = Some(Burst {
+                    t_s: rel(*t),
+                    altitude_m,
+                    detail: e.detail.clone(),
+                });
+            }
             FlightEvent::LANDED if landing.is_none() => {
                 let altitude_m = states
                     .iter()
@@ -277,6 +291,7 @@ pub fn inspect(rec: &Recording) -> Inspection {
         burst,
         parachute_open,
         landing,
+        line_break,
         peak_acceleration: peak,
         acceleration_limit_mps2: limit,
         exceedances,
@@ -327,13 +342,14 @@ impl std::fmt::Display for Inspection {
             None => writeln!(f, "  burst         none recorded")?,
         }
         for (name, m, what) in [
+            ("line break", &self.line_break, "radio"),
             ("parachute", &self.parachute_open, "top body"),
-            ("landing  ", &self.landing, "radio"),
+            ("landing", &self.landing, "radio"),
         ] {
             if let Some(b) = m {
                 writeln!(
                     f,
-                    "  {name}     t = {:.1} s{}: {}",
+                    "  {name:<13} t = {:.1} s{}: {}",
                     b.t_s,
                     b.altitude_m
                         .map(|z| format!(", {what} at {z:.0} m"))

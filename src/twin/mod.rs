@@ -357,6 +357,20 @@ impl Twin {
                         event: Event::ParachuteOpen { altitude_m },
                     });
                 }
+                StepOutcome::LineBreak {
+                    time_s,
+                    element,
+                    altitude_m,
+                } => {
+                    self.emit_due(time_s, out)?;
+                    out.push(Output::Event {
+                        t_s: time_s,
+                        event: Event::LineBreak {
+                            element,
+                            altitude_m,
+                        },
+                    });
+                }
                 StepOutcome::Landed(l) => {
                     self.emit_due(l.time_s, out)?;
                     out.push(Output::Event {

@@ -93,6 +93,13 @@ pub enum Event {
         /// Altitude of the top body above the launch point, m.
         altitude_m: f64,
     },
+    /// The line broke (`flight.failure`): the radio and the line below fall free.
+    LineBreak {
+        /// The element that broke, from the radio's end.
+        element: usize,
+        /// Altitude of the radio above the launch point, m.
+        altitude_m: f64,
+    },
     /// The radio touched the ground.
     Landed {
         /// The radio's position (east, north, up from the launch point), m.

@@ -8,6 +8,7 @@ uint8 WIND_REJECTED = 5
 uint8 SHUTDOWN = 6
 uint8 PARACHUTE_OPEN = 7
 uint8 LANDED = 8
+uint8 LINE_BREAK = 9
 std_msgs/Header header
 uint8 kind                         # one of the constants above
 float64 peak_acceleration_mps2     # for the acceleration events; NaN when not applicable

@@ -45,9 +45,12 @@ fn the_radio_falls_free_after_the_line_breaks_and_lands() {
     // The break ends a slab exactly at its configured instant, whatever the step.
     let (time_s, element, altitude_m) = broke.expect("a LineBreak outcome");
     assert_eq!(time_s, t_break);
-    assert_eq!(element, 10);
-    assert!((400.0..800.0).contains(&altitude_m), "break at {altitude_m} m");
-    assert_eq!(f.line_break().unwrap().element, 10);
+    assert_eq!(element, 0);
+    assert!(
+        (400.0..800.0).contains(&altitude_m),
+        "break at {altitude_m} m"
+    );
+    assert_eq!(f.line_break().unwrap().element, 0);
     let before = before.unwrap();
     let (after, radio) = after.unwrap();
     assert!(before.tensions_n[element] > 0.5, "{:?}", before.tensions_n);
@@ -56,7 +59,10 @@ fn the_radio_falls_free_after_the_line_breaks_and_lands() {
     // nearly g.
     let sf = radio.specific_force_mps2;
     let sf = (sf[0] * sf[0] + sf[1] * sf[1] + sf[2] * sf[2]).sqrt();
-    assert!(sf < 0.3 * g, "specific force {sf} m/s² 0.2 s after the break");
+    assert!(
+        sf < 0.3 * g,
+        "specific force {sf} m/s² 0.2 s after the break"
+    );
     let a = radio.body.acceleration_mps2;
     assert!(a[2] < -0.7 * g, "radio acceleration {a:?}");
     // The freed balloon climbs faster than the train did.
@@ -116,10 +122,7 @@ fn the_line_break_is_recorded_and_inspected() {
     assert_eq!(v["events"]["line_break"], 1, "{v}");
     let b = &v["line_break"];
     assert!((b["t_s"].as_f64().unwrap() - 120.5).abs() < 1e-6, "{b}");
-    assert!(
-        b["detail"].as_str().unwrap().contains("element 10"),
-        "{b}"
-    );
+    assert!(b["detail"].as_str().unwrap().contains("element 0"), "{b}");
     let text = run(&["inspect".as_ref(), rec.as_os_str()]);
     let text = String::from_utf8_lossy(&text.stdout);
     assert!(

@@ -19,4 +19,4 @@ radiosonde_twin:
       parachute: null
     downlink: {after_landing_s: 10.0}
     accel_flag: {limit: 2.0, unit: g, quantity: specific_force}
-    node: {duration_s: 600.0}
+    node: {duration_s: 500.0}

@@ -1,17 +1,20 @@
-# Flagging scenario "line break": a failure. In calm, smooth air the line breaks in its middle
-# (element 10 of 20) at t = 120.5 s, 600 m up, the string long deployed. From then on the
-# radio and the lower 25 m of line fall free (the freed balloon rises away with the rest) and
-# reach their terminal speed of about 12 m/s within seconds, land about a minute later and
-# lie on the ground.
+# Flagging scenario "line break": a failure. In calm, smooth air the line breaks at the radio's
+# attachment (element 0, the lowest of 20) at t = 120.5 s, about 600 m up, the string long
+# deployed. From then on the radio falls free (the freed balloon rises away with the whole
+# line), reaches its terminal speed of about 11.5 m/s within seconds and lands at it about a
+# minute later (t ≈ 180 s), then lies on the ground for 10 s.
 # What the truth marks: at the break the specific force (what an accelerometer reads) drops
-# from 1 g to the drag alone, near 0 (below the 2 g limit: not exceeded), while the kinematic
-# acceleration jumps from near 0 to g plus the drag of the radio's remaining climb: above the
-# 1 g kinematic limit for the fraction of a second until the radio stops rising, then g minus
-# a growing drag, just under it. A good flagger flags the break's frame on the kinematic
-# quantity, does not flag the free fall's seconds on the specific force though the radio is in
-# free fall (a flagger on |a − g| > limit misses nothing there; one on |a| must not fire on the
-# whole fall), and treats the landing at free-fall speed as the twin models it: the radio
-# stops within the touchdown's step and lies still (specific force 1 g, kinematic 0).
+# from 1 g to the drag alone, near 0, and climbs back to 1 g as the drag grows to the weight:
+# never above its 2 g limit. The kinematic acceleration jumps from near 0 to g plus the drag
+# of the radio's last climb (1.23 g): above its 1 g limit for the half second until the radio
+# stops rising, so the break's frame (121) is exceeded on the kinematic quantity only; then g
+# minus a growing drag, under the limit. The other exceeded frames are the first frame and
+# the unwinder's stop (frames 48-50). A good flagger flags the break's frame on the kinematic
+# quantity and does not flag the free fall on the specific force, though a ground station
+# sees the radio accelerate at nearly g for seconds; the landing at free-fall speed, as the
+# twin models it, stops the radio within the touchdown's step and is no exceedance.
+# (A break in mid-line instead leaves line above the falling radio that streams, slackens and
+# snatches it again and again: tens of exceeded frames that depend on the step.)
 radiosonde_twin:
   ros__parameters:
     seed: 17
@@ -23,7 +26,7 @@ radiosonde_twin:
         vertical: {enabled: false}
       balloon:
         wake: {enabled: false}
-      failure: {line_break_at_s: 120.5, line_break_element: 10}
+      failure: {line_break_at_s: 120.5, line_break_element: 0}
     downlink: {after_landing_s: 10.0}
     accel_flag: {limit: 2.0, unit: g, quantity: specific_force}
     node: {duration_s: 600.0}

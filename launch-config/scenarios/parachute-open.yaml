@@ -17,4 +17,4 @@ radiosonde_twin:
       parachute: {canopy_diameter_m: 0.8, drag_coefficient: 1.2, inflation_diameters: 1.5}
     downlink: {after_landing_s: 10.0}
     accel_flag: {limit: 2.0, unit: g, quantity: specific_force}
-    node: {duration_s: 600.0}
+    node: {duration_s: 500.0}

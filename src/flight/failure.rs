@@ -97,7 +97,12 @@ mod tests {
             line_break_at_s: Some(f64::NAN),
             line_break_element: None,
         };
-        assert!(late.validate(10).unwrap_err().to_string().contains("line_break_at_s"));
+        assert!(
+            late.validate(10)
+                .unwrap_err()
+                .to_string()
+                .contains("line_break_at_s")
+        );
         let outside = FailureParams {
             line_break_at_s: Some(1.0),
             line_break_element: Some(10),

@@ -253,8 +253,8 @@ fn an_independent_live_flagger_is_scored_against_the_recording_of_the_same_run()
 }
 
 /// Issue 14's convergence claim for the whole library: every scenario flown at its step and
-/// at half of it has the same exceedance events, each moved by at most one frame at either
-/// end, and no frame's truth differs except where such an end moved.
+/// at half of it gives every frame the same truth on both quantities (so the same exceedance
+/// events, no end moved by even one frame).
 #[test]
 fn every_scenario_s_truth_converges_when_the_step_is_halved() {
     use sondetwin::downlink::accel_flag::AccelQuantity;
@@ -269,28 +269,22 @@ fn every_scenario_s_truth_converges_when_the_step_is_halved() {
         let start = std::time::Instant::now();
         let coarse = fly(path, dt).unwrap();
         let fine = fly(path, dt / 2.0).unwrap();
-        assert!(!coarse.truth.is_empty(), "{name}: no frames");
+        assert!(
+            coarse.truth.len() > 5,
+            "{name}: {} frames",
+            coarse.truth.len()
+        );
         for q in [AccelQuantity::SpecificForce, AccelQuantity::Kinematic] {
             let c = Convergence::of(&coarse, &fine, q);
             println!(
-                "{name} {q:?}: {:.0} s at Δt {dt} and {} ({:.1} s wall): events {:?} vs {:?}, frames differing {:?}",
+                "{name} {q:?}: {:.0} s at Δt {dt} and {} ({:.1} s wall): events {:?}, frames differing {:?}",
                 coarse.sim_s,
                 dt / 2.0,
                 start.elapsed().as_secs_f64(),
                 c.coarse_events,
-                c.fine_events,
                 c.differing_frames
             );
-            let ends: Vec<u32> = c
-                .coarse_events
-                .iter()
-                .chain(&c.fine_events)
-                .flat_map(|e| [e.0, e.1])
-                .collect();
-            let at_an_end = |n: &u32| ends.iter().any(|e| e.abs_diff(*n) <= 1);
-            if c.largest_event_shift().is_none_or(|s| s > 1)
-                || !c.differing_frames.iter().all(at_an_end)
-            {
+            if !c.differing_frames.is_empty() || c.largest_event_shift() != Some(0) {
                 wrong.push(format!("{name} {q:?}: {c:?}"));
             }
         }

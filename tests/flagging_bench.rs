@@ -251,3 +251,43 @@ fn an_independent_live_flagger_is_scored_against_the_recording_of_the_same_run()
         );
     }
 }
+
+/// Issue 14's convergence claim for the whole library: every scenario flown at its step and
+/// at half of it gives every frame the same truth on both quantities (so the same exceedance
+/// events, no end moved by even one frame).
+#[test]
+fn every_scenario_s_truth_converges_when_the_step_is_halved() {
+    use sondetwin::downlink::accel_flag::AccelQuantity;
+    use sondetwin::flagging::scenario::{Convergence, configured_step_s, fly, scenario_files};
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/scenarios");
+    let files = scenario_files(&dir).unwrap();
+    assert!(files.len() >= 7, "{files:?}");
+    let mut wrong = Vec::new();
+    for path in &files {
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        let dt = configured_step_s(path).unwrap();
+        let start = std::time::Instant::now();
+        let coarse = fly(path, dt).unwrap();
+        let fine = fly(path, dt / 2.0).unwrap();
+        assert!(
+            coarse.truth.len() > 5,
+            "{name}: {} frames",
+            coarse.truth.len()
+        );
+        for q in [AccelQuantity::SpecificForce, AccelQuantity::Kinematic] {
+            let c = Convergence::of(&coarse, &fine, q);
+            println!(
+                "{name} {q:?}: {:.0} s at Δt {dt} and {} ({:.1} s wall): events {:?}, frames differing {:?}",
+                coarse.sim_s,
+                dt / 2.0,
+                start.elapsed().as_secs_f64(),
+                c.coarse_events,
+                c.differing_frames
+            );
+            if !c.differing_frames.is_empty() || c.largest_event_shift() != Some(0) {
+                wrong.push(format!("{name} {q:?}: {c:?}"));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{wrong:#?}");
+}

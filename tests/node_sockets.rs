@@ -73,7 +73,6 @@ fn on_loopback(ip: IpAddr) -> bool {
 }
 
 #[test]
-#[ignore = "fails today: rustdds 0.15.1 binds 0.0.0.0 (issue 10); the loopback patch in git history awaits re-checking"]
 fn with_default_settings_every_socket_of_the_node_is_on_loopback() {
     let dir = tempfile::tempdir().unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_sondetwin"))

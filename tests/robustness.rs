@@ -1,6 +1,6 @@
-//! Nothing a peer sends, a signal or a crash does loses the flight or its recording: a wind
-//! campaign over Zenoh against the real node (every message accounted for), signals in quick
-//! succession, SIGKILL at three speeds, and recordings with a damaged chunk.
+//! Nothing a peer sends, a signal or a crash does loses the flight or its recording: wind
+//! campaigns over Zenoh and DDS against the real node (every message accounted for), signals
+//! in quick succession, SIGKILL at three speeds, and recordings with a damaged chunk.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use ros2_client::dds::rustdds::{self as dds, StatusEvented};
 use sondetwin::msg::{FlightEvent, RosMessage, WindField};
 use sondetwin::node::topics::Topic;
 use sondetwin::record::Recording;
@@ -26,10 +27,27 @@ fn default_config() -> PathBuf {
 
 /// The node on Zenoh only (a free port), recording to `rec`; stderr is collected by a thread.
 fn spawn_node(rec: &Path, port: u16, args: &[&str]) -> (Child, Arc<Mutex<String>>) {
+    spawn_node_on(
+        rec,
+        &["--no-dds", "--zenoh-port", &port.to_string()],
+        &[],
+        args,
+    )
+}
+
+/// The node with `transport` arguments and `env`, recording to `rec`; stderr is collected by
+/// a thread.
+fn spawn_node_on(
+    rec: &Path,
+    transport: &[&str],
+    env: &[(&str, &str)],
+    args: &[&str],
+) -> (Child, Arc<Mutex<String>>) {
     let mut child = Command::new(bin())
         .arg("run")
         .arg(default_config())
-        .args(["--no-dds", "--zenoh-port", &port.to_string()])
+        .args(transport)
+        .envs(env.iter().copied())
         .args(["--record", rec.to_str().unwrap()])
         .args(args)
         .stdin(Stdio::null())
@@ -115,15 +133,16 @@ fn field(levels: usize, u: f64, gust: f64) -> WindField {
     }
 }
 
-/// The campaign's messages: what each is, and its bytes.
-fn campaign(rng: &mut ChaCha8Rng) -> Vec<(&'static str, Vec<u8>)> {
-    // The findings themselves; one message of 1e6 levels (32 MB of CDR) and two of 1e5 are
-    // refused by their size, unread.
+/// The campaign's messages: what each is, and its bytes. `huge_levels` is the length of the
+/// largest array (1e6 is 32 MB of CDR).
+fn campaign(rng: &mut ChaCha8Rng, huge_levels: usize) -> Vec<(&'static str, Vec<u8>)> {
+    // The findings themselves; one message of `huge_levels` levels and two of 1e5 are refused
+    // by their size, unread.
     let mut out: Vec<(&'static str, Vec<u8>)> = vec![
         ("gust 1e6", field(2, 1.0, 1e6).to_cdr()),
         ("gust 100", field(2, 1.0, 100.0).to_cdr()),
         ("gust inf", field(2, 1.0, f64::INFINITY).to_cdr()),
-        ("1e6 levels", field(1_000_000, 1.0, f64::NAN).to_cdr()),
+        ("huge array", field(huge_levels, 1.0, f64::NAN).to_cdr()),
         ("1e5 levels", field(100_000, 1.0, f64::NAN).to_cdr()),
         ("1e5 levels", field(100_000, 1.0, f64::NAN).to_cdr()),
     ];
@@ -185,35 +204,136 @@ fn campaign(rng: &mut ChaCha8Rng) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
+/// The flight of a campaign: 60 s at speed 10, with the turbulence default.yaml had before the
+/// fluctuation models were calibrated: cheap enough that speed 10 is reachable on CI's two
+/// shared cores, so a slowdown measures the campaign, not the cost of the calibrated physics.
+const CAMPAIGN_SPEED: f64 = 10.0;
+const CAMPAIGN_DURATION_S: f64 = 60.0;
+const CAMPAIGN_ARGS: [&str; 12] = [
+    "--speed",
+    "10",
+    "--duration",
+    "60",
+    "--set",
+    "flight.wind.gusts.sigma_mps=0.3",
+    "--set",
+    "flight.wind.gusts.vertical_ratio=1.0",
+    "--set",
+    "flight.wind.vertical.enabled=false",
+    "--set",
+    "flight.balloon.wake.enabled=false",
+];
+
+/// Samples the node's peak memory until it exits (at most `limit` after `started`).
+async fn peak_until_exit(child: &mut Child, started: Instant, limit: Duration, peak: &mut u64) {
+    while child.try_wait().unwrap().is_none() {
+        *peak = (*peak).max(peak_rss_bytes(child.id()).unwrap_or(0));
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        assert!(started.elapsed() < limit, "no exit");
+    }
+}
+
+/// What a campaign of `sent` messages over `transport` must show: the node's summary and its
+/// recording account for every message, memory stayed below 100 MB, the flight kept its speed,
+/// and the log stayed short.
+struct CampaignRun<'a> {
+    transport: &'a str,
+    sent: u64,
+    send_s: f64,
+    wall_s: f64,
+    peak_bytes: u64,
+    log: &'a str,
+    recording: &'a Path,
+}
+
+impl CampaignRun<'_> {
+    fn check(&self) {
+        let log = self.log;
+        let (applied, rejected, dropped) = summary_counts(log);
+        let (sent, transport) = (self.sent, self.transport);
+        println!(
+            "campaign: {sent} messages over {transport} in {:.2} s: {applied} applied, {rejected} rejected, {dropped} dropped; {CAMPAIGN_DURATION_S} s at speed {CAMPAIGN_SPEED} took {:.1} s wall; peak RSS {:.1} MB",
+            self.send_s,
+            self.wall_s,
+            self.peak_bytes as f64 / 1e6
+        );
+        assert_eq!(applied + rejected + dropped, sent, "{log}");
+        assert!(
+            rejected >= 100 && applied >= 1 && dropped >= 1000,
+            "the campaign should exercise validation, application and the full queue\n{log}"
+        );
+        assert!(
+            self.peak_bytes > 0 && self.peak_bytes < 100_000_000,
+            "peak RSS {} bytes\n{log}",
+            self.peak_bytes
+        );
+        // At its speed: 60 s at 10× is 6 s of the node's own wall time (start-up aside). The
+        // bound is loose because CI's two cores are shared with the build and the test
+        // harness; the figure is printed.
+        let node_wall: f64 = log
+            .split(" s simulated in ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|w| w.parse().ok())
+            .unwrap_or_else(|| panic!("no wall time in the summary\n{log}"));
+        println!(
+            "the node's own wall time: {node_wall:.2} s for {CAMPAIGN_DURATION_S} s at speed {CAMPAIGN_SPEED}"
+        );
+        assert!(
+            node_wall < CAMPAIGN_DURATION_S / CAMPAIGN_SPEED * 2.5,
+            "{node_wall:.2} s wall\n{log}"
+        );
+        // Log lines stay few however many inputs there were.
+        let wind_lines = log.lines().filter(|l| l.contains("wind field")).count();
+        assert!(wind_lines < 200, "{wind_lines} wind log lines");
+
+        // The recording accounts for every message: accepted fields on wind_field, one event
+        // per rejection, drops in events with their counts.
+        let r = Recording::open(self.recording).unwrap();
+        assert!(r.recovery.finished, "{}", r.recovery);
+        let (accepted, _) = r.decoded::<WindField>(Topic::WindField);
+        assert_eq!(accepted.len() as u64, applied);
+        let (events, _) = r.decoded::<FlightEvent>(Topic::Events);
+        let wind_events: Vec<&FlightEvent> = events
+            .iter()
+            .map(|(_, e)| e)
+            .filter(|e| e.kind == FlightEvent::WIND_REJECTED)
+            .collect();
+        let drop_events: u64 = wind_events
+            .iter()
+            .filter(|e| e.detail.contains("wind inputs dropped"))
+            .map(|e| e.detail.split(' ').next().unwrap().parse::<u64>().unwrap())
+            .sum();
+        let rejection_events = wind_events
+            .iter()
+            .filter(|e| !e.detail.contains("wind inputs dropped"))
+            .count() as u64;
+        assert_eq!(rejection_events, rejected);
+        assert_eq!(drop_events, dropped);
+        for finding in [
+            "gust_intensity_mps = 1000000",
+            "gust_intensity_mps = 100 ",
+            "levels",
+        ] {
+            assert!(
+                wind_events.iter().any(|e| e.detail.contains(finding)) || dropped > 0,
+                "no rejection for {finding}"
+            );
+        }
+        let last = &events.last().unwrap().1;
+        assert_eq!(last.kind, FlightEvent::SHUTDOWN);
+        assert_eq!(last.detail, "duration reached");
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn wind_campaign_over_zenoh_every_message_is_accounted_for_and_the_flight_keeps_its_speed() {
     use zenoh::Wait;
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("campaign.mcap");
     let port = free_port();
-    let (speed, duration) = (10.0, 60.0);
     let started = Instant::now();
-    // The default train with the turbulence default.yaml had before the fluctuation models
-    // were calibrated: cheap enough that speed 10 is reachable on CI's two shared cores, so a
-    // slowdown measures the campaign, not the cost of the calibrated physics.
-    let (mut child, log) = spawn_node(
-        &rec,
-        port,
-        &[
-            "--speed",
-            "10",
-            "--duration",
-            &duration.to_string(),
-            "--set",
-            "flight.wind.gusts.sigma_mps=0.3",
-            "--set",
-            "flight.wind.gusts.vertical_ratio=1.0",
-            "--set",
-            "flight.wind.vertical.enabled=false",
-            "--set",
-            "flight.balloon.wake.enabled=false",
-        ],
-    );
+    let (mut child, log) = spawn_node(&rec, port, &CAMPAIGN_ARGS);
     let pid = child.id();
 
     let mut config = zenoh::Config::default();
@@ -263,7 +383,7 @@ async fn wind_campaign_over_zenoh_every_message_is_accounted_for_and_the_flight_
         .await
         .unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(10);
-    let messages = campaign(&mut rng);
+    let messages = campaign(&mut rng, 1_000_000);
     let sent = messages.len() as u64;
     let mut peak = 0;
     let send_started = Instant::now();
@@ -281,86 +401,177 @@ async fn wind_campaign_over_zenoh_every_message_is_accounted_for_and_the_flight_
     }
     let send_s = send_started.elapsed().as_secs_f64();
     // Sampled until the flight ends.
-    while child.try_wait().unwrap().is_none() {
-        peak = peak.max(peak_rss_bytes(pid).unwrap_or(0));
-        tokio::time::sleep(Duration::from_millis(100)).await;
-        assert!(started.elapsed() < Duration::from_secs(60), "no exit");
-    }
+    peak_until_exit(&mut child, started, Duration::from_secs(60), &mut peak).await;
     let status = child.wait().unwrap();
-    let wall = started.elapsed().as_secs_f64();
+    let wall_s = started.elapsed().as_secs_f64();
     drop(publisher);
     session.close().await.unwrap();
     std::thread::sleep(Duration::from_millis(200));
     let log = log.lock().unwrap().clone();
     assert!(status.success(), "{status:?}\n{log}");
-    let (applied, rejected, dropped) = summary_counts(&log);
-    println!(
-        "campaign: {sent} messages over Zenoh in {send_s:.2} s: {applied} applied, {rejected} rejected, {dropped} dropped; {duration} s at speed {speed} took {wall:.1} s wall; peak RSS {:.1} MB",
-        peak as f64 / 1e6
-    );
-    assert_eq!(applied + rejected + dropped, sent, "{log}");
-    assert!(
-        rejected >= 100 && applied >= 1 && dropped >= 1000,
-        "the campaign should exercise validation, application and the full queue\n{log}"
-    );
-    assert!(
-        peak > 0 && peak < 100_000_000,
-        "peak RSS {peak} bytes\n{log}"
-    );
-    // At its speed: 60 s at 10× is 6 s of the node's own wall time (start-up aside). The bound
-    // is loose because CI's two cores are shared with the build and the test harness; the
-    // figure is printed.
-    let node_wall: f64 = log
-        .split(" s simulated in ")
-        .nth(1)
-        .and_then(|r| r.split(' ').next())
-        .and_then(|w| w.parse().ok())
-        .unwrap_or_else(|| panic!("no wall time in the summary\n{log}"));
-    println!("the node's own wall time: {node_wall:.2} s for {duration} s at speed {speed}");
-    assert!(
-        node_wall < duration / speed * 2.5,
-        "{node_wall:.2} s wall\n{log}"
-    );
-    // Log lines stay few however many inputs there were.
-    let wind_lines = log.lines().filter(|l| l.contains("wind field")).count();
-    assert!(wind_lines < 200, "{wind_lines} wind log lines");
-
-    // The recording accounts for every message: accepted fields on wind_field, one event per
-    // rejection, drops in events with their counts.
-    let r = Recording::open(&rec).unwrap();
-    assert!(r.recovery.finished, "{}", r.recovery);
-    let (accepted, _) = r.decoded::<WindField>(Topic::WindField);
-    assert_eq!(accepted.len() as u64, applied);
-    let (events, _) = r.decoded::<FlightEvent>(Topic::Events);
-    let wind_events: Vec<&FlightEvent> = events
-        .iter()
-        .map(|(_, e)| e)
-        .filter(|e| e.kind == FlightEvent::WIND_REJECTED)
-        .collect();
-    let drop_events: u64 = wind_events
-        .iter()
-        .filter(|e| e.detail.contains("wind inputs dropped"))
-        .map(|e| e.detail.split(' ').next().unwrap().parse::<u64>().unwrap())
-        .sum();
-    let rejection_events = wind_events
-        .iter()
-        .filter(|e| !e.detail.contains("wind inputs dropped"))
-        .count() as u64;
-    assert_eq!(rejection_events, rejected);
-    assert_eq!(drop_events, dropped);
-    for finding in [
-        "gust_intensity_mps = 1000000",
-        "gust_intensity_mps = 100 ",
-        "levels",
-    ] {
-        assert!(
-            wind_events.iter().any(|e| e.detail.contains(finding)) || dropped > 0,
-            "no rejection for {finding}"
-        );
+    CampaignRun {
+        transport: "Zenoh",
+        sent,
+        send_s,
+        wall_s,
+        peak_bytes: peak,
+        log: &log,
+        recording: &rec,
     }
-    let last = &events.last().unwrap().1;
-    assert_eq!(last.kind, FlightEvent::SHUTDOWN);
-    assert_eq!(last.detail, "duration reached");
+    .check();
+}
+
+/// The campaign's bytes as a DDS sample: CDR little endian is announced in the sample's
+/// encapsulation header, which the node reads back with the payload, so the node sees the
+/// campaign's bytes with their first four replaced by that header (random bytes stay random).
+#[derive(Debug)]
+struct RawPayload(Vec<u8>);
+
+struct RawPayloadAdapter;
+
+impl dds::no_key::SerializerAdapter<RawPayload> for RawPayloadAdapter {
+    type Error = std::convert::Infallible;
+
+    fn output_encoding() -> dds::RepresentationIdentifier {
+        dds::RepresentationIdentifier::CDR_LE
+    }
+
+    fn to_bytes(value: &RawPayload) -> Result<dds::bytes::Bytes, Self::Error> {
+        Ok(dds::bytes::Bytes::copy_from_slice(
+            value.0.get(4..).unwrap_or(&value.0),
+        ))
+    }
+}
+
+/// Waits until every matched reader acknowledged what was written, or fails the test.
+fn acknowledged(writer: &dds::no_key::DataWriter<RawPayload, RawPayloadAdapter>, what: &str) {
+    let acked = writer
+        .wait_for_acknowledgments(Duration::from_secs(20))
+        .unwrap_or_else(|e| panic!("{what}: {e:?}"));
+    assert!(acked, "{what}: not acknowledged within 20 s");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn wind_campaign_over_dds_every_message_is_accounted_for_and_the_flight_keeps_its_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("campaign.mcap");
+    let domain: u16 = 66;
+    let started = Instant::now();
+    let (mut child, log) = spawn_node_on(
+        &rec,
+        &["--no-zenoh"],
+        &[("ROS_DOMAIN_ID", &domain.to_string())],
+        &CAMPAIGN_ARGS,
+    );
+    let pid = child.id();
+
+    // Exact accounting over DDS: the campaign's writer is reliable with a keep-all history
+    // (and room for every message), so nothing is lost in transport: a sample stays in its
+    // history until the node's readers acknowledged it, and the test waits for those
+    // acknowledgements every thousand messages and at the end. A sample that reached the
+    // node's reader but was overwritten in its keep-last history before the node read it
+    // shows as a gap in the writer's sequence numbers, which the node counts as dropped. So
+    // applied + rejected + dropped = sent holds whatever DDS did under the flood.
+    let participant = dds::DomainParticipantBuilder::new(domain)
+        .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
+        .build()
+        .unwrap();
+    let qos = dds::QosPolicyBuilder::new()
+        .reliability(dds::policy::Reliability::Reliable {
+            max_blocking_time: dds::Duration::from_secs(5),
+        })
+        .durability(dds::policy::Durability::Volatile)
+        .history(dds::policy::History::KeepAll)
+        .resource_limits(dds::policy::ResourceLimits {
+            max_samples: 20_000,
+            max_instances: 1,
+            max_samples_per_instance: 20_000,
+        })
+        .build();
+    let topic = participant
+        .create_topic(
+            "rt/radiosonde/wind_field".to_owned(),
+            WindField::dds_type_name(),
+            &qos,
+            dds::TopicKind::NoKey,
+        )
+        .unwrap();
+    let writer = participant
+        .create_publisher(&qos)
+        .unwrap()
+        .create_datawriter_no_key::<RawPayload, RawPayloadAdapter>(&topic, None)
+        .unwrap();
+    // The node has two readers on the topic: the raw one it reads, and the typed one that
+    // lists the subscription for `ros2 node info`.
+    let deadline = Instant::now() + Duration::from_secs(15);
+    let mut matched = 0;
+    while matched < 2 {
+        while let Some(status) = writer.try_recv_status() {
+            if let dds::DataWriterStatus::PublicationMatched { current, .. } = status {
+                matched = current.count();
+            }
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the node's wind readers not matched in 15 s\n{}",
+            log.lock().unwrap()
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+
+    let mut rng = ChaCha8Rng::seed_from_u64(10);
+    // The node's DDS reader reassembles a sample before the node sees its length, so a huge
+    // array costs its size in the node's memory before it is refused; 1e5 levels (3.2 MB) is
+    // 46 times the bound and keeps the node below 100 MB.
+    let messages = campaign(&mut rng, 100_000);
+    let sent = messages.len() as u64;
+    let mut peak = 0;
+    let send_started = Instant::now();
+    // The first message acknowledged alone: the node's readers have matched this writer too
+    // (a reader acknowledges only writers it knows), so none of what follows is ignored.
+    let half = messages.len() / 2;
+    for (i, (_, bytes)) in messages.into_iter().enumerate() {
+        writer
+            .write(RawPayload(bytes), None)
+            .unwrap_or_else(|e| panic!("writing message {i}: {e:?}"));
+        if i == 0 {
+            acknowledged(&writer, "the first message");
+        }
+        // The first half paced as over Zenoh, the second half a flood.
+        if i < half && i % 40 == 39 {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        if i % 1000 == 999 {
+            acknowledged(&writer, &format!("message {i}"));
+        }
+        if i % 500 == 0 {
+            peak = peak.max(peak_rss_bytes(pid).unwrap_or(0));
+        }
+    }
+    acknowledged(&writer, "the last message");
+    let send_s = send_started.elapsed().as_secs_f64();
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the flight ended before the campaign was sent ({send_s:.1} s)"
+    );
+    peak_until_exit(&mut child, started, Duration::from_secs(60), &mut peak).await;
+    let status = child.wait().unwrap();
+    let wall_s = started.elapsed().as_secs_f64();
+    drop(writer);
+    drop(participant);
+    std::thread::sleep(Duration::from_millis(200));
+    let log = log.lock().unwrap().clone();
+    assert!(status.success(), "{status:?}\n{log}");
+    CampaignRun {
+        transport: "DDS",
+        sent,
+        send_s,
+        wall_s,
+        peak_bytes: peak,
+        log: &log,
+        recording: &rec,
+    }
+    .check();
 }
 
 #[test]

@@ -513,7 +513,7 @@ impl DropReport {
         let new = total - self.reported;
         let t = f64::from_bits(counters.sim_time_bits.load(Ordering::Relaxed));
         let note = format!(
-            "{new} wind inputs dropped: the queue to the flight ({WIND_QUEUE_DEPTH} inputs) was full ({total} in all)"
+            "{new} wind inputs dropped: the queue to the flight ({WIND_QUEUE_DEPTH} inputs) was full, or DDS lost them on the way ({total} in all)"
         );
         match self.log.allow(Instant::now()) {
             Some(n) => tracing::warn!("{note}{}", suppressed_note(n)),

@@ -289,9 +289,15 @@ impl Transport for DdsTransport {
         let dropped = self.dropped.clone();
         let task = tokio::spawn(async move {
             let mut samples = reader.async_sample_stream();
+            let mut gaps = SequenceGaps::default();
             while let Some(sample) = samples.next().await {
                 match sample {
                     Ok(s) => {
+                        let id = s.sample_info().sample_identity();
+                        let lost = gaps.lost_before(id.writer_guid, id.sequence_number.into());
+                        if lost > 0 {
+                            dropped.fetch_add(lost, Ordering::Relaxed);
+                        }
                         let input = WindInput::new(TransportKind::Dds, &topic, s.into_value().0);
                         if sink.try_send(input).is_err() {
                             dropped.fetch_add(1, Ordering::Relaxed);
@@ -308,6 +314,29 @@ impl Transport for DdsTransport {
 
     fn dropped_wind_inputs(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+/// Samples DDS lost before they reached the node, from the gaps in each writer's sequence
+/// numbers: a best-effort writer's lost datagrams, a keep-last history that overwrote samples
+/// before they were read. rustdds reports no sample-lost status, and without this count such
+/// losses would vanish from the node's accounting (applied + rejected + dropped = received).
+/// Counting starts at each writer's first sample seen: what a writer sent before it matched
+/// the reader never was sent to the node.
+#[derive(Default)]
+struct SequenceGaps {
+    last: HashMap<rustdds::GUID, i64>,
+}
+
+impl SequenceGaps {
+    /// Samples of `writer` missing between its previous sample and this one, `sequence`.
+    fn lost_before(&mut self, writer: rustdds::GUID, sequence: i64) -> u64 {
+        match self.last.insert(writer, sequence) {
+            Some(previous) if sequence > previous => (sequence - previous - 1) as u64,
+            // A repeat or an earlier sample (a writer that restarted its numbering) loses
+            // nothing; the newer numbering is followed from here.
+            _ => 0,
+        }
     }
 }
 
@@ -399,6 +428,27 @@ mod tests {
             e.to_string().contains("ROS_AUTOMATIC_DISCOVERY_RANGE=WIDE"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn sequence_gaps_count_the_samples_missing_per_writer() {
+        let (a, b) = (
+            rustdds::GUID::from_bytes([1; 16]),
+            rustdds::GUID::from_bytes([2; 16]),
+        );
+        let mut gaps = SequenceGaps::default();
+        assert_eq!(
+            gaps.lost_before(a, 5),
+            0,
+            "the first sample seen starts the count"
+        );
+        assert_eq!(gaps.lost_before(a, 6), 0);
+        assert_eq!(gaps.lost_before(b, 1), 0);
+        assert_eq!(gaps.lost_before(a, 10), 3);
+        assert_eq!(gaps.lost_before(b, 3), 1);
+        assert_eq!(gaps.lost_before(a, 10), 0, "a repeat");
+        assert_eq!(gaps.lost_before(a, 2), 0, "a writer that started again");
+        assert_eq!(gaps.lost_before(a, 4), 1);
     }
 
     #[test]

@@ -199,7 +199,8 @@ pub trait Transport {
         sink: mpsc::Sender<WindInput>,
     ) -> Result<(), TransportError>;
 
-    /// Wind messages dropped because the sink was full.
+    /// Wind messages dropped because the sink was full, and those the transport lost before
+    /// they reached the node (DDS: gaps in a writer's sequence numbers).
     fn dropped_wind_inputs(&self) -> u64;
 }
 

@@ -226,18 +226,17 @@ fn sphere_with_added_mass_follows_a_uniform_oscillating_wind_in_closed_form() {
     }
 }
 
-/// A shipped train as it is built (radio, string, top body with unwinder and parachute), in
-/// vacuum without gravity, the balloon replaced by a sphere of the filled balloon's mass (a
-/// gas balloon needs air), set moving by its unwinder: the ball leaves at the payout speed
-/// and the string snaps taut when it is fully out.
-fn train_in_vacuum(name: &str) -> (FlightParams, f64) {
+/// A shipped train as it is built (radio, lines, payloads, top body with unwinder and
+/// parachute), in vacuum without gravity, the balloon replaced by a sphere of the filled
+/// balloon's mass (a gas balloon needs air), set moving by its unwinder: the ball leaves at the
+/// payout speed and the top line snaps taut when it is fully out.
+fn train_in_vacuum(name: &str) -> FlightParams {
     use sondetwin::physics::balloon::Balloon;
     let (mut p, _) = shipped(name);
-    let string_mass = p.string.mass_per_length_kgpm * p.string.full_length_m;
     let chute = p.parachute.map_or(0.0, |c| c.mass_kg);
     let ball_mass = match p.balloon.model {
         BallModel::Gas(bp) => {
-            let payload = p.radio.mass_kg + string_mass + p.balloon.unwinder_mass_kg + chute;
+            let payload = p.hanging_mass_kg() + p.balloon.unwinder_mass_kg + chute;
             Balloon::fill(&bp, payload, &p.atmosphere.air(0.0))
                 .unwrap()
                 .total_mass_kg()
@@ -262,8 +261,7 @@ fn train_in_vacuum(name: &str) -> (FlightParams, f64) {
         p.string.initial_length_m = 0.5 * p.string.full_length_m;
         p.string.payout_speed_mps = 1.0;
     }
-    let total = p.radio.mass_kg + ball_mass + p.balloon.unwinder_mass_kg + chute + string_mass;
-    (p, total)
+    p
 }
 
 /// Strain energy of one element of the C¹ tension-only law, J.
@@ -278,14 +276,54 @@ fn element_energy(strain: f64, rest_m: f64, ea: f64) -> f64 {
     }
 }
 
-/// Issue 9: every shipped train, set moving in vacuum without gravity, keeps its total linear
-/// momentum to round-off (the Newton tolerance). Issue 9 also asks that it never gain energy
-/// (kinetic, rotational and the string's strain energy); that does NOT hold yet and is only
-/// printed: default.yaml gains 0.65 J for one step of the snap and ends 2 % below its energy
-/// at the snap, no-parachute.yaml ends 23 % above it. Suspects, not yet checked: the energy
-/// held by the Euler-parameter normalisation row and its projection (the radio's inertia is
-/// 3.5e-4 kg·m², a spin of 60 rad/s holds 0.65 J) and the lumped masses' bookkeeping at the
-/// payout's end.
+/// Total linear momentum and energy (translational and rotational kinetic, the lines'
+/// strain) of a flight's train at the end of its last step; the energy split as
+/// [translational, rotational, strain].
+fn momentum_and_energy(f: &Flight, p: &FlightParams) -> ([f64; 3], [f64; 3]) {
+    let s = f.snapshot();
+    let sys = f.system();
+    let masses = sys.lumped_masses_kg(s.time_s);
+    let v = f.solver().velocities();
+    let dim = sys.dim();
+    let (mut mom, mut energy) = ([0.0; 3], [0.0; 3]);
+    // Chain points in coordinate order: radio (7), nodes and payloads (3 each), ball (7).
+    let index = |k: usize| match k {
+        0 => 0,
+        k if k + 1 == masses.len() => dim - 7,
+        k => 7 + 3 * (k - 1),
+    };
+    for (k, m) in masses.iter().enumerate() {
+        let i = index(k);
+        for c in 0..3 {
+            mom[c] += m * v[i + c];
+            energy[0] += 0.5 * m * v[i + c] * v[i + c];
+        }
+    }
+    for (b, inertia) in [
+        (&s.radio, p.radio.inertia_kgm2),
+        (&s.ball, p.balloon.inertia_kgm2),
+    ] {
+        let w = b.angular_velocity_radps;
+        energy[1] += 0.5 * inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    }
+    for (w, (l0, ea)) in s
+        .string_nodes_m
+        .windows(2)
+        .zip(sys.element_rest_lengths(s.time_s))
+    {
+        let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
+        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        energy[2] += element_energy(l / l0 - 1.0, l0, ea);
+    }
+    (mom, energy)
+}
+
+/// Issue 9: every shipped train, set moving in vacuum without gravity, keeps its total mass
+/// and its total linear momentum to round-off (the Newton tolerance). Issue 9 also asks that
+/// it never gain energy (kinetic, rotational and the lines' strain energy) from the top
+/// line's snap on; that does NOT hold yet and is only printed: default.yaml gains 0.65 J in
+/// the step at 48.14 s in which the slack string comes taut again after the snap (all of it
+/// translational: 0.42 J kinetic before, 0.79 J kinetic and 0.27 J strain after).
 #[test]
 fn every_shipped_train_in_vacuum_keeps_its_momentum() {
     for name in [
@@ -293,52 +331,18 @@ fn every_shipped_train_in_vacuum_keeps_its_momentum() {
         "no-parachute.yaml",
         "paper-takeoff.yaml",
         "validation/case-b.yaml",
+        "dual-payload.yaml",
     ] {
-        let (p, total_mass) = train_in_vacuum(name);
+        let p = train_in_vacuum(name);
         let mut f = Flight::new(p.clone(), 1).unwrap();
-        let n = p.string.elements;
-        let rho = p.string.mass_per_length_kgpm;
-        let state = |f: &Flight| {
-            let s = f.snapshot();
-            let a = s.string_length_m;
-            let m_r = p.radio.mass_kg + rho * a / (2.0 * n as f64);
-            let m_node = rho * a / n as f64;
-            let m_b = total_mass - m_r - m_node * (n - 1) as f64;
-            let v = f.solver().velocities();
-            let dim = f.system().dim();
-            let (mut mom, mut energy) = ([0.0; 3], 0.0);
-            let mut add = |m: f64, i: usize| {
-                for c in 0..3 {
-                    mom[c] += m * v[i + c];
-                    energy += 0.5 * m * v[i + c] * v[i + c];
-                }
-            };
-            add(m_r, 0);
-            for k in 0..n - 1 {
-                add(m_node, 7 + 3 * k);
-            }
-            add(m_b, dim - 7);
-            for (b, inertia) in [
-                (&s.radio, p.radio.inertia_kgm2),
-                (&s.ball, p.balloon.inertia_kgm2),
-            ] {
-                let w = b.angular_velocity_radps;
-                energy += 0.5 * inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-            }
-            let l0 = a / n as f64;
-            for w in s.string_nodes_m.windows(2) {
-                let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
-                let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                energy += element_energy(l / l0 - 1.0, l0, p.string.axial_stiffness_n);
-            }
-            (mom, energy)
-        };
-        let (p0, _) = state(&f);
+        let mass0: f64 = f.system().lumped_masses_kg(0.0).iter().sum();
+        let (p0, _) = momentum_and_energy(&f, &p);
         let (mut max_dp, mut max_gain, mut e_end) = (0.0f64, 0.0f64, 0.0);
+        let mut worst = (0.0, [0.0; 3], [0.0; 3]);
         // Energy from the snap on: during the payout the nodes' coordinates are mapped ones
         // (s = s'·a(t)), whose velocities are not the material ones, so the lumped kinetic
         // energy is the train's only once the string is fully out.
-        let (mut e0, mut e_prev) = (None, 0.0);
+        let (mut e0, mut e_prev) = (None, [0.0; 3]);
         // Through the snap when the unwinder stops and 2 s beyond: after that, with nothing to
         // keep it straight in vacuum, the string folds up until elements have no length.
         let t_end =
@@ -348,31 +352,102 @@ fn every_shipped_train_in_vacuum_keeps_its_momentum() {
                 f.step().unwrap(),
                 sondetwin::flight::StepOutcome::StringDeployed { .. }
             );
-            let (mom, e) = state(&f);
+            let (mom, e) = momentum_and_energy(&f, &p);
+            let total: f64 = e.iter().sum();
             max_dp = (0..3).fold(max_dp, |m, c| m.max((mom[c] - p0[c]).abs()));
             if deployed {
-                e0 = Some(e);
+                e0 = Some(total);
             } else if e0.is_some() {
-                max_gain = max_gain.max(e - e_prev);
+                let gain = total - e_prev.iter().sum::<f64>();
+                if gain > max_gain {
+                    max_gain = gain;
+                    worst = (f.time_s(), e_prev, e);
+                }
             }
             e_prev = e;
-            e_end = e;
+            e_end = total;
         }
+        let mass: f64 = f.system().lumped_masses_kg(f.time_s()).iter().sum();
         let e0 = e0.expect("the string was deployed");
         let scale = p0.iter().map(|x| x.abs()).fold(1e-3, f64::max);
         println!(
             "{name}: momentum {p0:.4?} kg·m/s, max change {max_dp:.2e}; energy {e0:.4e} → \
-             {e_end:.4e} J, largest gain in a step {max_gain:.2e} J"
+             {e_end:.4e} J ({:+.2} %), largest gain in a step {max_gain:.2e} J (at {:.2} s: \
+             [translational, rotational, strain] {:.4?} → {:.4?})",
+            (e_end / e0 - 1.0) * 100.0,
+            worst.0,
+            worst.1,
+            worst.2
+        );
+        assert!(
+            (mass - mass0).abs() < 1e-12 * mass0,
+            "{name}: mass {mass0} → {mass}"
         );
         assert!(
             max_dp < 1e-7 * scale.max(1.0),
             "{name}: momentum moved by {max_dp}"
         );
-        println!(
-            "{name}: energy 2 s after the snap {:+.1} % of its value at the snap",
-            (e_end / e0 - 1.0) * 100.0
-        );
     }
+}
+
+/// Issue 9: the dual payload (balloon–parachute–line–payload–line–radio) flies: the ozonesonde
+/// hangs between the two lines, the 5 m line below it carries the radio's weight and drag, the
+/// train climbs, and two runs of a seed agree bit for bit.
+#[test]
+fn dual_payload_hangs_between_its_lines_climbs_and_is_deterministic() {
+    let (mut p, seed) = shipped("dual-payload.yaml");
+    assert_eq!(p.payloads.len(), 1, "one payload between two lines");
+    p.wind.gusts.enabled = false;
+    let fly = |until: f64| {
+        let mut f = Flight::new(p.clone(), seed).unwrap();
+        while f.time_s() < until {
+            f.step().unwrap();
+        }
+        f
+    };
+    let f = fly(60.0);
+    let s = f.snapshot();
+    let lower = p.payloads[0].line;
+    // The payload's chain point: the radio's line ends there.
+    let k = lower.elements;
+    let payload = s.string_nodes_m[k];
+    let (radio, ball) = (s.radio.position_m, s.ball.position_m);
+    let g = 9.80665;
+    let lower_tension: f64 = s.tensions_n[..k].iter().sum::<f64>() / k as f64;
+    println!(
+        "dual payload at 60 s: radio z {:.2} m, payload z {:.2} m, ball z {:.2} m, ball vz \
+         {:.2} m/s, lower line tension {lower_tension:.3} N (radio weight {:.3} N)",
+        radio[2],
+        payload[2],
+        ball[2],
+        s.ball.velocity_mps[2],
+        p.radio.mass_kg * g
+    );
+    assert!(radio[2] < payload[2] && payload[2] < ball[2]);
+    let gap = payload[2] - (radio[2] + p.radio.attachment_offset_m);
+    assert!(
+        (gap / lower.full_length_m - 1.0).abs() < 0.05,
+        "the lower line hangs straight: {gap} m"
+    );
+    let top_gap = ball[2] - payload[2];
+    assert!(
+        (top_gap / p.string.full_length_m - 1.0).abs() < 0.05,
+        "the top line is paid out and straight: {top_gap} m"
+    );
+    let w = p.radio.mass_kg * g;
+    assert!(
+        (0.9 * w..1.6 * w).contains(&lower_tension),
+        "lower line {lower_tension} N"
+    );
+    assert!(s.ball.velocity_mps[2] > 2.0, "climbs");
+    let (a, b) = (fly(20.0), fly(20.0));
+    let bits = |f: &Flight| {
+        (f.solver().positions().iter())
+            .chain(f.solver().velocities())
+            .map(|x| x.to_bits())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&a), bits(&b));
 }
 
 /// Issue 9: `sondetwin simulate launch-config/default.yaml --json` reports the whole flight:

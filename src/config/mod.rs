@@ -215,6 +215,14 @@ pub fn load_str(
         format!("{origin} (with --set)")
     };
     let mut config: LaunchConfig = tree::deserialize(&origin, tree.clone())?;
+    config
+        .flight
+        .resolve_train()
+        .map_err(|e| ConfigError::Invalid {
+            key: e.key,
+            value: "(the list of parts)".into(),
+            reason: e.reason,
+        })?;
     config.validate()?;
     if config.flight.wind.kind == WindKind::Table {
         let file = config
@@ -311,7 +319,10 @@ impl LaunchConfig {
         }
         // Bounded before anything is built: each element adds coordinates to the solver's
         // band matrix, and 1e9 of them allocated until the machine ran out of memory.
-        let elements = self.flight.string.elements;
+        let elements = self.flight.string.elements
+            + (self.flight.payloads.iter())
+                .map(|p| p.line.elements)
+                .sum::<usize>();
         if elements > MAX_STRING_ELEMENTS {
             return Err(ConfigError::Invalid {
                 key: "flight.string.elements".into(),

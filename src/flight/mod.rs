@@ -5,6 +5,10 @@
 //! # Design
 //! - **Coordinates** run along the chain so the coupling is banded (width 9): radio (x1..x3,
 //!   ε1..ε4), the string's interior nodes 1..N−1 (3 each, radio end to ball end), ball (x, ε).
+//! - **The train** ([`train`]) is a list of parts; a passive payload between two lines is one
+//!   of those nodes with its own lumped mass, drag, buoyancy and added mass, and each element
+//!   takes its own line's properties, so a dual payload keeps the band of a single string.
+//!   Only the line under the balloon pays out from the unwinder.
 //! - **Strong kinematic coupling at the string ends**: the string's end nodes are not
 //!   unknowns; they sit at the bodies' attachment points (radio x_r + r_r·T_r e3, ball
 //!   x_b − r_b·T_b e3, the paper's y^r = −T r), so the string force S·n acts there and gives the
@@ -62,10 +66,12 @@
 pub mod descent;
 pub mod model;
 pub mod params;
+pub mod train;
 
 pub use descent::{DescentParams, Landing, ParachuteParams};
 pub use model::{FlightSystem, rotation};
 pub use params::{BallModel, BallParams, FlightParams, InitialParams, RadioParams, StringParams};
+pub use train::{LinePart, PayloadParams, PayloadSegment, TrainError, TrainPart, UnwinderPart};
 
 use crate::physics::balloon::{Balloon, BalloonError};
 use crate::physics::gust::GustError;
@@ -106,6 +112,9 @@ pub enum FlightError {
     /// The time stepping failed.
     #[error("solver: {0}")]
     Solver(#[from] SolverError),
+    /// The train's list of parts cannot be flown.
+    #[error(transparent)]
+    Train(#[from] TrainError),
 }
 
 /// What a step did.
@@ -238,7 +247,8 @@ fn positive(key: &'static str, value: f64) -> Result<f64, FlightError> {
 
 impl Flight {
     /// Builds the flight; `seed` drives the gusts (and nothing else).
-    pub fn new(params: FlightParams, seed: u64) -> Result<Self, FlightError> {
+    pub fn new(mut params: FlightParams, seed: u64) -> Result<Self, FlightError> {
+        params.resolve_train()?;
         let s = &params.string;
         if s.elements < 2 {
             return Err(FlightError::InvalidParameter {
@@ -286,6 +296,34 @@ impl Flight {
                 requirement: "must be finite and >= 0",
             });
         }
+        for seg in &params.payloads {
+            let l = &seg.line;
+            if l.elements < 1 {
+                return Err(FlightError::InvalidParameter {
+                    key: "train.line.elements",
+                    value: l.elements as f64,
+                    requirement: "must be >= 1",
+                });
+            }
+            positive("train.line.length_m", l.full_length_m)?;
+            positive("train.line.axial_stiffness_n", l.axial_stiffness_n)?;
+            positive("train.line.diameter_m", l.diameter_m)?;
+            positive("train.line.mass_per_length_kgpm", l.mass_per_length_kgpm)?;
+            positive("train.payload.mass_kg", seg.payload.mass_kg)?;
+            for (key, v) in [
+                ("train.payload.drag_area_m2", seg.payload.drag_area_m2),
+                ("train.payload.volume_m3", seg.payload.volume_m3),
+                ("train.payload.added_mass_kg", seg.payload.added_mass_kg),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(FlightError::InvalidParameter {
+                        key,
+                        value: v,
+                        requirement: "must be finite and >= 0",
+                    });
+                }
+            }
+        }
         params.solver.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let wind = params
@@ -322,7 +360,7 @@ impl Flight {
         let top_extra = params.balloon.unwinder_mass_kg + chute_mass;
         let (balloon, ball_fixed_mass) = match params.balloon.model {
             BallModel::Gas(bp) => {
-                let payload = params.radio.mass_kg + string_mass + top_extra;
+                let payload = params.hanging_mass_kg() + top_extra;
                 let mut b = Balloon::fill(&bp, payload, &params.atmosphere.air(0.0))?;
                 if dp.burst_scatter {
                     // Drawn after the gusts, so switching the scatter leaves them alone.
@@ -359,10 +397,51 @@ impl Flight {
         };
         let r = &params.radio;
         let b = &params.balloon;
+        let g = params.atmosphere.gravity(0.0);
+        // The chain from the radio up: the lower lines with the payload at each one's top
+        // end, then the top line; each line statically stretched by the weight below its
+        // middle.
+        let (mut lines, mut element_line) = (Vec::new(), Vec::new());
+        let (mut base, mut payload_at) = (vec![r.mass_kg], vec![None]);
+        let mut rest = Vec::new();
+        let mut below = r.mass_kg;
+        for seg in params.payloads.iter().rev() {
+            let l = seg.line;
+            let n = l.elements;
+            let m_el = l.mass_per_length_kgpm * l.full_length_m / n as f64;
+            *base.last_mut().expect("the radio") += 0.5 * m_el;
+            for _ in 1..n {
+                base.push(m_el);
+                payload_at.push(None);
+            }
+            base.push(0.5 * m_el + seg.payload.mass_kg);
+            payload_at.push(Some(seg.payload));
+            let line_mass = m_el * n as f64;
+            let stretch = 1.0 + (below + 0.5 * line_mass) * g / l.axial_stiffness_n;
+            rest.extend(std::iter::repeat_n(l.full_length_m / n as f64 * stretch, n));
+            below += line_mass + seg.payload.mass_kg;
+            element_line.extend(std::iter::repeat_n(lines.len(), n));
+            lines.push(l);
+        }
+        let top_first = base.len() - 1;
+        element_line.extend(std::iter::repeat_n(lines.len(), s.elements));
+        lines.push(*s);
+        for _ in 1..s.elements {
+            base.push(0.0);
+            payload_at.push(None);
+        }
+        base.push(0.0);
+        payload_at.push(None);
+        let stretch = 1.0 + (below + 0.5 * string_mass) * g / s.axial_stiffness_n;
+        let n = element_line.len();
         let sys = FlightSystem {
+            lines,
+            element_line,
+            point_base_mass: base,
+            point_payload: payload_at,
+            top_first,
             wake,
             radio: Body {
-                mass_kg: r.mass_kg,
                 inertia: r.inertia_kgm2,
                 attach: r.attachment_offset_m,
                 aero_offset: r.aero_offset_m,
@@ -370,7 +449,6 @@ impl Flight {
                 added_mass_kg: r.added_mass_kg,
             },
             ball: Body {
-                mass_kg: ball_fixed_mass,
                 inertia: b.inertia_kgm2,
                 attach: -b.attachment_offset_m,
                 aero_offset: b.aero_offset_m,
@@ -378,21 +456,32 @@ impl Flight {
                 added_mass_kg: 0.0,
             },
             ball_mass0: ball_fixed_mass + string_mass,
-            n_el: s.elements,
+            n_el: n,
             tau_s: params.normalisation_alpha * params.solver.dt_s,
             wind,
             balloon,
             params: params.clone(),
             descent: None,
         };
-        // Initial placement: straight string, statically stretched by the radio's weight.
-        let n = s.elements;
+        // Initial placement: straight lines, statically stretched by the weight below.
         let dim = 14 + 3 * (n - 1);
         let mut q = vec![0.0; dim];
         let mut v = vec![0.0; dim];
-        let g = params.atmosphere.gravity(0.0);
-        let stretch = 1.0 + (r.mass_kg + 0.5 * string_mass) * g / s.axial_stiffness_n;
-        let len = s.initial_length_m * stretch;
+        let top_len = s.initial_length_m * stretch;
+        rest.extend(std::iter::repeat_n(top_len / s.elements as f64, s.elements));
+        let len = if top_first == 0 {
+            top_len
+        } else {
+            rest.iter().sum::<f64>()
+        };
+        // Where node k sits along the chord (a single line: k/N, as it always was).
+        let along = |k: usize| {
+            if top_first == 0 {
+                k as f64 / n as f64
+            } else {
+                rest[..k].iter().sum::<f64>() / len
+            }
+        };
         let [ox, oy] = params.initial.radio_offset_m;
         let horizontal = (ox * ox + oy * oy).sqrt();
         if horizontal >= len {
@@ -415,7 +504,7 @@ impl Flight {
         q[RADIO..RADIO + 3].copy_from_slice(&[ox, oy, params.initial.radio_height_m]);
         q[RADIO + 6] = 1.0;
         for k in 1..n {
-            let f = k as f64 / n as f64;
+            let f = along(k);
             let i = sys.node(k);
             for c in 0..3 {
                 q[i + c] = ra[c] + f * (ba[c] - ra[c]);
@@ -430,10 +519,10 @@ impl Flight {
             let d = [ba[0] - ra[0], ba[1] - ra[1], ba[2] - ra[2]];
             let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             let u = d.map(|c| c / l * s.payout_speed_mps);
-            for k in 1..n {
+            for k in top_first.max(1)..n {
                 let i = sys.node(k);
                 for c in 0..3 {
-                    v[i + c] = u[c] * k as f64 / n as f64;
+                    v[i + c] = u[c] * (k - top_first) as f64 / s.elements as f64;
                 }
             }
             v[bi..bi + 3].copy_from_slice(&u);
@@ -831,13 +920,13 @@ impl Flight {
         }
         nodes.push(attach(bi, sys.ball.attach));
         let (len, _) = sys.string_length(t);
-        let l0 = len / n as f64;
         let tensions = nodes
             .windows(2)
-            .map(|w| {
+            .zip(sys.element_rest_lengths(t))
+            .map(|(w, (l0, ea))| {
                 let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
                 let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                model::string_tension(l / l0 - 1.0, sys.params.string.axial_stiffness_n)
+                model::string_tension(l / l0 - 1.0, ea)
             })
             .collect();
         let zb = q[bi + 2];

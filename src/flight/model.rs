@@ -2,7 +2,8 @@
 //! derivatives by dual numbers with banded seeding.
 
 use super::descent::Descent;
-use super::params::{BallModel, FlightParams};
+use super::params::{BallModel, FlightParams, StringParams};
+use super::train::PayloadParams;
 use crate::physics::Scalar;
 use crate::physics::atmosphere::Air;
 use crate::physics::balloon::Balloon;
@@ -121,13 +122,14 @@ pub fn string_tension<T: Scalar>(strain: T, axial_stiffness_n: f64) -> T {
 /// Position, velocity and acceleration of a point.
 type PointK<T> = [V3<T>; 3];
 
-/// The per-instant constants of the chain.
+/// The per-instant constants of the chain: the top line's share, the only one that changes.
 struct InstantParts {
-    /// Lumped masses: radio end, interior node, ball end (kg).
+    /// Lumped masses of the top line: its lower end's half element, an interior node's
+    /// element, the ball with the coil and its half element (kg).
     mass: [f64; 3],
     /// Their rates (kg/s).
     rate: [f64; 3],
-    /// Element rest length a(t)/N (m).
+    /// The top line's element rest length a(t)/N (m).
     l0: f64,
 }
 
@@ -247,7 +249,6 @@ fn scatter_row<const N: usize>(
 /// One rigid body's fixed properties.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Body {
-    pub mass_kg: f64,
     pub inertia: f64,
     /// Signed attachment offset along T e3 (+ radio: above; − ball: below).
     pub attach: f64,
@@ -271,6 +272,17 @@ pub struct FlightSystem {
     pub(crate) tau_s: f64,
     /// After the burst: the top body without gas, its remnant and parachute.
     pub(crate) descent: Option<Descent>,
+    /// The lines, bottom (radio) first; the last is `params.string`, the one that pays out.
+    pub(crate) lines: Vec<StringParams>,
+    /// Which line each element belongs to, radio end first.
+    pub(crate) element_line: Vec<usize>,
+    /// Fixed lumped mass of each chain point (radio, nodes, ball) besides the top line's
+    /// share: the radio's own mass, the lower lines' elements, the payloads (kg).
+    pub(crate) point_base_mass: Vec<f64>,
+    /// The payload lumped at each chain point, if any.
+    pub(crate) point_payload: Vec<Option<PayloadParams>>,
+    /// The chain point at the top line's lower end (0: the radio).
+    pub(crate) top_first: usize,
     /// The balloon's wake force, if on (a function of the ball's state: exact Jacobian).
     pub(crate) wake: Option<crate::physics::wake::Wake>,
 }
@@ -301,19 +313,16 @@ impl FlightSystem {
         }
     }
 
-    /// Lumped translational masses (radio with its half element, interior node, ball with
-    /// coil and its half element) at time t, and their rates, kg and kg/s.
+    /// The top line's lumped translational masses (its lower end's half element, an interior
+    /// node's element, the ball with coil and its half element) at time t, and their rates,
+    /// kg and kg/s.
     fn masses(&self, t: f64) -> ([f64; 3], [f64; 3]) {
         let (a, ad) = self.string_length(t);
         let rho = self.params.string.mass_per_length_kgpm;
-        let n = self.n_el as f64;
+        let n = self.params.string.elements as f64;
         let half = rho * a / (2.0 * n);
         (
-            [
-                self.radio.mass_kg + half,
-                rho * a / n,
-                self.ball_mass0 - rho * a + half,
-            ],
+            [half, rho * a / n, self.ball_mass0 - rho * a + half],
             [
                 rho * ad / (2.0 * n),
                 rho * ad / n,
@@ -359,13 +368,89 @@ impl FlightSystem {
         InstantParts {
             mass,
             rate,
-            l0: len / self.n_el as f64,
+            l0: len / self.params.string.elements as f64,
         }
     }
 
-    /// Mass flow Φ from point k + 1 into point k during payout, kg/s.
-    fn flux(parts: &InstantParts, k: usize) -> f64 {
-        parts.rate[0] + parts.rate[1] * k as f64
+    /// Mass flow Φ from point k + 1 into point k during payout, kg/s (only the top line
+    /// pays out).
+    fn flux(&self, parts: &InstantParts, k: usize) -> f64 {
+        if k < self.top_first {
+            return 0.0;
+        }
+        parts.rate[0] + parts.rate[1] * (k - self.top_first) as f64
+    }
+
+    /// Lumped translational mass of chain point k below the ball (0: the radio), kg.
+    fn point_mass(&self, parts: &InstantParts, k: usize) -> f64 {
+        self.point_base_mass[k] + self.top_share(parts.mass, k)
+    }
+
+    /// Rate of [`Self::point_mass`], kg/s.
+    fn point_rate(&self, parts: &InstantParts, k: usize) -> f64 {
+        self.top_share(parts.rate, k)
+    }
+
+    fn top_share(&self, of: [f64; 3], k: usize) -> f64 {
+        match k.cmp(&self.top_first) {
+            std::cmp::Ordering::Less => 0.0,
+            std::cmp::Ordering::Equal => of[0],
+            std::cmp::Ordering::Greater => of[1],
+        }
+    }
+
+    /// The line of element e and the element's rest length now, m.
+    fn element_line(&self, parts: &InstantParts, e: usize) -> (&StringParams, f64) {
+        let li = self.element_line[e];
+        let line = &self.lines[li];
+        if li + 1 == self.lines.len() {
+            (line, parts.l0)
+        } else {
+            (line, line.full_length_m / line.elements as f64)
+        }
+    }
+
+    /// Rest length and axial stiffness of every element at time t, radio end first.
+    pub fn element_rest_lengths(&self, t: f64) -> Vec<(f64, f64)> {
+        let parts = self.instant(t);
+        (0..self.n_el)
+            .map(|e| {
+                let (line, l0) = self.element_line(&parts, e);
+                (l0, line.axial_stiffness_n)
+            })
+            .collect()
+    }
+
+    /// Lumped translational mass of every chain point at time t, kg: the radio, the string
+    /// nodes and payloads, the ball (index [`SecondOrderSystem::dim`] order).
+    pub fn lumped_masses_kg(&self, t: f64) -> Vec<f64> {
+        let parts = self.instant(t);
+        let mut m: Vec<f64> = (0..self.n_el).map(|k| self.point_mass(&parts, k)).collect();
+        m.push(parts.mass[2]);
+        m
+    }
+
+    /// Air load on a payload besides its weight: buoyancy, drag, the air's inertial force
+    /// (ρV + Δm)·Du/Dt, and −Δm·ẍ, N.
+    fn payload_load<T: Scalar>(&self, t: f64, x: &PointK<T>, p: &PayloadParams) -> V3<T> {
+        let air = self.air(x[0][2]);
+        let vol = T::from(p.volume_m3);
+        let added = T::from(p.added_mass_kg);
+        let buoy = air.density_kgpm3 * vol;
+        let g = self.params.atmosphere.gravity(x[0][2]);
+        let zero = T::from(0.0);
+        let (drag, fair) = if self.params.aerodynamics {
+            let (w, dudt) = self.wind.velocity_and_material_acceleration(x[0], t);
+            let u = sub(x[1], w);
+            let f = air.density_kgpm3 * norm_reg(u) * (-0.5 * p.drag_area_m2);
+            (scale(u, f), scale(dudt, buoy + added))
+        } else {
+            ([zero; 3], [zero; 3])
+        };
+        std::array::from_fn(|c| {
+            let up = if c == 2 { buoy * g } else { zero };
+            up + drag[c] + fair[c] - added * x[2][c]
+        })
     }
 
     /// Forces of one string element on its ends A and B (tension, drag, added mass), from the
@@ -373,11 +458,10 @@ impl FlightSystem {
     fn element_forces<T: Scalar>(
         &self,
         t: f64,
-        l0: f64,
+        (sp, l0): (&StringParams, f64),
         pa: &PointK<T>,
         pb: &PointK<T>,
     ) -> [V3<T>; 2] {
-        let sp = &self.params.string;
         let d = sub(pb[0], pa[0]);
         let l = dot(d, d).sqrt();
         let nvec = scale(d, l.recip());
@@ -430,12 +514,11 @@ impl FlightSystem {
     fn element_jacobian(
         &self,
         t: f64,
-        l0: f64,
+        (sp, l0): (&StringParams, f64),
         pa: &PointK<f64>,
         pb: &PointK<f64>,
     ) -> ([V3<f64>; 2], [[[f64; 18]; 3]; 2]) {
-        let forces = self.element_forces(t, l0, pa, pb);
-        let sp = &self.params.string;
+        let forces = self.element_forces(t, (sp, l0), pa, pb);
         let d = sub(pb[0], pa[0]);
         let l = dot(d, d).sqrt();
         let n = scale(d, l.recip());
@@ -578,12 +661,12 @@ impl FlightSystem {
     fn element_forces_chained<const N: usize>(
         &self,
         t: f64,
-        l0: f64,
+        line: (&StringParams, f64),
         pa: &PointK<DualSVec64<N>>,
         pb: &PointK<DualSVec64<N>>,
     ) -> [V3<DualSVec64<N>>; 2] {
         let re = |p: &PointK<DualSVec64<N>>| p.map(|v| v.map(|x| x.re));
-        let (forces, jac) = self.element_jacobian(t, l0, &re(pa), &re(pb));
+        let (forces, jac) = self.element_jacobian(t, line, &re(pa), &re(pb));
         let inputs: [&DualSVec64<N>; 18] = std::array::from_fn(|j| {
             if j < 9 {
                 &pa[j / 3][j % 3]
@@ -607,20 +690,25 @@ impl FlightSystem {
     }
 
     /// Momentum rows of an interior string node: lumped inertia, payout flux (mass arriving
-    /// with the velocity `v_next` of the neighbour on the ball side), gravity, element forces.
+    /// with the velocity `v_next` of the neighbour on the ball side), gravity, element forces,
+    /// and the air's load on a payload lumped there.
+    #[allow(clippy::too_many_arguments)]
     fn node_rows<T: Scalar>(
         &self,
+        t: f64,
         x: &PointK<T>,
         v_next: V3<T>,
         force: V3<T>,
         mass: f64,
         flux: f64,
+        payload: Option<&PayloadParams>,
     ) -> [T; 3] {
         let g = self.params.atmosphere.gravity(x[0][2]);
         let zero = T::from(0.0);
+        let extra = payload.map_or([zero; 3], |p| self.payload_load(t, x, p));
         std::array::from_fn(|c| {
             let grav = if c == 2 { -g * mass } else { zero };
-            x[2][c] * mass + (x[1][c] - v_next[c]) * flux - force[c] - grav
+            x[2][c] * mass + (x[1][c] - v_next[c]) * flux - force[c] - grav - extra[c]
         })
     }
 
@@ -696,12 +784,12 @@ impl FlightSystem {
             t,
             k,
             &self.radio,
-            parts.mass[0],
+            self.point_mass(parts, 0),
             T::from(self.radio.added_mass_kg),
             T::from(self.params.radio.volume_m3),
             T::from(self.params.radio.drag_area_m2),
             fpt,
-            Some((Self::flux(parts, 0), v_node1)),
+            Some((self.flux(parts, 0), v_node1)),
         )
     }
 
@@ -767,17 +855,19 @@ impl FlightSystem {
         let mut f_radio = [zero; 3];
         for e in 0..n_el {
             let pb = if e + 1 == n_el { bk.p } else { node(e + 1) };
-            let [fa, fb] = self.element_forces(t, parts.l0, &pa, &pb);
+            let [fa, fb] = self.element_forces(t, self.element_line(&parts, e), &pa, &pb);
             if e == 0 {
                 f_radio = fa;
             } else {
                 let v_next = if e + 1 == n_el { bk.xd } else { pb[1] };
                 let rows = self.node_rows(
+                    t,
                     &pa,
                     v_next,
                     add(from_left, fa),
-                    parts.mass[1],
-                    Self::flux(&parts, e),
+                    self.point_mass(&parts, e),
+                    self.flux(&parts, e),
+                    self.point_payload[e].as_ref(),
                 );
                 r[self.node(e)..self.node(e) + 3].copy_from_slice(&rows);
             }
@@ -819,7 +909,8 @@ impl FlightSystem {
                     seeded::<30, 3>(get3(v, i1), 24),
                     seeded::<30, 3>(get3(a, i1), 27),
                 ];
-                let [fa, fb] = self.element_forces_chained(t, parts.l0, &rk.p, &p1);
+                let line = self.element_line(&parts, 0);
+                let [fa, fb] = self.element_forces_chained(t, line, &rk.p, &p1);
                 let rows = self.radio_rows(t, &parts, &rk, fa, p1[1]);
                 for (c, row) in rows.iter().enumerate() {
                     r[RADIO + c] = row.re;
@@ -846,7 +937,8 @@ impl FlightSystem {
                     seeded::<30, 7>(get7(v, bi), 16),
                     ba,
                 );
-                let [fa, fb] = self.element_forces_chained(t, parts.l0, &pa, &bk.p);
+                let line = self.element_line(&parts, e);
+                let [fa, fb] = self.element_forces_chained(t, line, &pa, &bk.p);
                 let rows = self.ball_rows(t, &parts, &bk, fb, ba);
                 for (c, row) in rows.iter().enumerate() {
                     r[bi + c] = row.re;
@@ -861,7 +953,8 @@ impl FlightSystem {
                 let cols = layout::<18>(&[(ia, 3, 0b111), (ib, 3, 0b111)]);
                 let pa = [get3(q, ia), get3(v, ia), get3(a, ia)];
                 let pb = [get3(q, ib), get3(v, ib), get3(a, ib)];
-                let ([fa, fb], jac) = self.element_jacobian(t, parts.l0, &pa, &pb);
+                let line = self.element_line(&parts, e);
+                let ([fa, fb], jac) = self.element_jacobian(t, line, &pa, &pb);
                 for (je, row0) in jac.iter().zip([ia, ib]) {
                     for (c, jr) in je.iter().enumerate() {
                         scatter_row(d, row0 + c, jr, -1.0, &cols);
@@ -872,10 +965,23 @@ impl FlightSystem {
             // Node e's own rows: its kinematics and the velocity the payout flux brings.
             let next = if last { bi } else { nd(e + 1) };
             let xk = [get3(q, ia), get3(v, ia), get3(a, ia)];
-            let fl = Self::flux(&parts, e);
-            let m = parts.mass[1];
-            let rows = self.node_rows(&xk, get3(v, next), add(from_left, fa_re), m, fl);
+            let fl = self.flux(&parts, e);
+            let m = self.point_mass(&parts, e);
+            let payload = self.point_payload[e].as_ref();
+            let rows = self.node_rows(t, &xk, get3(v, next), add(from_left, fa_re), m, fl, payload);
             r[ia..ia + 3].copy_from_slice(&rows);
+            if let Some(p) = payload {
+                // The payload's air load by 9-lane duals over the node's own kinematics.
+                let cols = layout::<9>(&[(ia, 3, 0b111)]);
+                let xd = [
+                    seeded::<9, 3>(xk[0], 0),
+                    seeded::<9, 3>(xk[1], 3),
+                    seeded::<9, 3>(xk[2], 6),
+                ];
+                for (c, f) in self.payload_load(t, &xd, p).iter().enumerate() {
+                    scatter(d, ia + c, f, -1.0, &cols);
+                }
+            }
             // d/d(q̈, q̇, q̇_next) of the lumped inertia and flux terms; gravity by altitude.
             let dg = self
                 .params
@@ -917,7 +1023,12 @@ impl SecondOrderSystem for FlightSystem {
             format!("ball {}", xe(i - bi))
         } else {
             let k = (i - 7) / 3 + 1;
-            format!("string node {k} {}", ["x", "y", "z"][(i - 7) % 3])
+            let what = if self.point_payload[k].is_some() {
+                "payload at string node"
+            } else {
+                "string node"
+            };
+            format!("{what} {k} {}", ["x", "y", "z"][(i - 7) % 3])
         }
     }
     fn residual(&self, t: f64, x: Kinematics<'_>, r: &mut [f64]) -> Result<(), SystemError> {
@@ -965,17 +1076,19 @@ impl SecondOrderSystem for FlightSystem {
         Ok(true)
     }
     fn mass_rate(&self, t: f64, x: Kinematics<'_>, mdot: &mut BandMatrix) {
-        let (_, rate) = self.masses(t);
+        let parts = self.instant(t);
+        let rate = parts.rate;
         for k in 1..self.n_el {
             let i = self.node(k);
+            let rk = self.point_rate(&parts, k);
             for c in 0..3 {
-                mdot.add(i + c, i + c, rate[1]);
+                mdot.add(i + c, i + c, rk);
             }
         }
         let bi = self.ball_index();
         let held = self.params.balloon.held_fixed;
         for c in 0..3 {
-            mdot.add(RADIO + c, RADIO + c, rate[0]);
+            mdot.add(RADIO + c, RADIO + c, self.point_rate(&parts, 0));
             if !held {
                 let z = x.q[bi + 2];
                 let zd = x.v[bi + 2];

@@ -8,6 +8,7 @@ use crate::solver::TdgOptions;
 use serde::Deserialize;
 
 use super::descent::{DescentParams, ParachuteParams};
+use super::train::{PayloadSegment, TrainPart};
 
 /// What the ball is: a gas balloon that expands, or a fixed sphere (validation).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -215,6 +216,17 @@ pub struct FlightParams {
     pub parachute: Option<ParachuteParams>,
     /// Burst, descent and the ground ([`DescentParams`]).
     pub descent: DescentParams,
+    /// The train as a list of parts, top to bottom ([`TrainPart`]), instead of `balloon`,
+    /// `parachute`, `string` and `radio` (default: none, those keys). Emptied by
+    /// [`FlightParams::resolve_train`], which the config loader and [`Flight::new`] call.
+    ///
+    /// [`Flight::new`]: super::Flight::new
+    #[serde(with = "serde_yaml_ng::with::singleton_map_recursive")]
+    pub train: Option<Vec<TrainPart>>,
+    /// Payloads below the top line, each with the line under it, top to bottom (from
+    /// `train`; default: none).
+    #[serde(skip)]
+    pub payloads: Vec<PayloadSegment>,
     /// Wind CSV text for `wind.kind: table` (not from YAML; the caller reads the file).
     #[serde(skip)]
     pub wind_table_csv: Option<String>,
@@ -237,6 +249,8 @@ impl Default for FlightParams {
             event_window_s: 8.0,
             parachute: Some(ParachuteParams::default()),
             descent: DescentParams::default(),
+            train: None,
+            payloads: Vec::new(),
             wind_table_csv: None,
         }
     }

@@ -319,21 +319,45 @@ fn momentum_and_energy(f: &Flight, p: &FlightParams) -> ([f64; 3], [f64; 3]) {
 }
 
 /// Issue 9: every shipped train, set moving in vacuum without gravity, keeps its total mass
-/// and its total linear momentum to round-off (the Newton tolerance). Issue 9 also asks that
-/// it never gain energy (kinetic, rotational and the lines' strain energy) from the top
-/// line's snap on; that does NOT hold yet and is only printed: default.yaml gains 0.65 J in
-/// the step at 48.14 s in which the slack string comes taut again after the snap (all of it
-/// translational: 0.42 J kinetic before, 0.79 J kinetic and 0.27 J strain after).
+/// and its total linear momentum to round-off (the Newton tolerance); and once the snap's
+/// axial modes are resolved (`event_step_s` = 1 ms) its energy (kinetic, rotational and the
+/// lines' strain energy) from the top line's snap on never rises above its value at the snap
+/// beyond [`SNAP_TRUNCATION`] and ends below it.
+///
+/// At the shipped `event_step_s` = 10 ms that does NOT hold and is only printed:
+/// default.yaml gains 0.65 J in the one step at 48.14 s in which its slack string comes taut
+/// again (0.42 J kinetic before, 0.79 J kinetic and 0.27 J strain after), no-parachute.yaml
+/// ends 23 % above its energy at the snap. The cause: the string's axial modes (5.6 ms period
+/// for 2.5 m elements) are not resolved, the slack-to-taut transition falls between the
+/// slab's three Gauss points, and the slab's displacement-jump term −φ̇(0)·M̄·[[q]], which is
+/// not sign-definite, pumps energy in (200 slabs rejected). Not the Euler-parameter
+/// normalisation (rotational energy stays below 1e-4 J; without the projection the gain is
+/// 0.82 J) nor the lumped masses (total mass holds to 1e-12). A 1 ms event step, shipped, moved
+/// the peak accelerations of the convergence tests apart (38.3, 38.9, 43.4 m/s² over the first
+/// 120 s at Δt = 0.1, 0.05, 0.025 s), so it is not the default yet.
 #[test]
-fn every_shipped_train_in_vacuum_keeps_its_momentum() {
-    for name in [
+fn every_shipped_train_in_vacuum_keeps_its_momentum_and_never_gains_energy_once_the_snap_is_resolved()
+ {
+    for (name, resolved) in [
         "default.yaml",
         "no-parachute.yaml",
         "paper-takeoff.yaml",
         "validation/case-b.yaml",
         "dual-payload.yaml",
-    ] {
-        let p = train_in_vacuum(name);
+    ]
+    .into_iter()
+    .flat_map(|n| [(n, false), (n, true)])
+    {
+        let name = if resolved {
+            format!("{name} (event step 1 ms)")
+        } else {
+            name.to_owned()
+        };
+        let name = name.as_str();
+        let mut p = train_in_vacuum(name.split(' ').next().unwrap());
+        if resolved {
+            p.event_step_s = 0.001;
+        }
         let mut f = Flight::new(p.clone(), 1).unwrap();
         let mass0: f64 = f.system().lumped_masses_kg(0.0).iter().sum();
         let (p0, _) = momentum_and_energy(&f, &p);
@@ -342,7 +366,7 @@ fn every_shipped_train_in_vacuum_keeps_its_momentum() {
         // Energy from the snap on: during the payout the nodes' coordinates are mapped ones
         // (s = s'·a(t)), whose velocities are not the material ones, so the lumped kinetic
         // energy is the train's only once the string is fully out.
-        let (mut e0, mut e_prev) = (None, [0.0; 3]);
+        let (mut e0, mut e_prev, mut e_max) = (None, [0.0; 3], 0.0f64);
         // Through the snap when the unwinder stops and 2 s beyond: after that, with nothing to
         // keep it straight in vacuum, the string folds up until elements have no length.
         let t_end =
@@ -358,6 +382,7 @@ fn every_shipped_train_in_vacuum_keeps_its_momentum() {
             if deployed {
                 e0 = Some(total);
             } else if e0.is_some() {
+                e_max = e_max.max(total);
                 let gain = total - e_prev.iter().sum::<f64>();
                 if gain > max_gain {
                     max_gain = gain;
@@ -387,8 +412,32 @@ fn every_shipped_train_in_vacuum_keeps_its_momentum() {
             max_dp < 1e-7 * scale.max(1.0),
             "{name}: momentum moved by {max_dp}"
         );
+        println!(
+            "{name}: highest energy after the snap {:+.3e} of its value at the snap",
+            e_max / e0 - 1.0
+        );
+        if !resolved {
+            continue;
+        }
+        assert!(
+            e_max <= e0 * (1.0 + SNAP_TRUNCATION),
+            "{name}: energy rose to {e_max:.6e} J from {e0:.6e} J at the snap"
+        );
+        assert!(
+            max_gain <= SNAP_TRUNCATION * e0,
+            "{name}: energy grew by {max_gain:.3e} J in a step (of {e0:.3e} J)"
+        );
+        assert!(e_end < e0, "{name}: {e0} → {e_end}");
     }
 }
+
+/// Relative energy excess the snap may show: the slab's truncation error of the resolved
+/// axial modes at `event_step_s` = 1 ms, not round-off. Measured (highest energy after the
+/// snap over its value at the snap): default.yaml and no-parachute.yaml +1.3e-6 and +1.4e-6,
+/// paper-takeoff.yaml −1e-10, dual-payload.yaml +5.5e-5, case B (1.5 m elements, 3.4 ms
+/// period) +1.4e-3, its largest gain in one step 1.6e-3; per-step gains fall with the slab
+/// (default.yaml 2.8e-5, 4.1e-6, 4.9e-7 J at 1, 0.5, 0.25 ms).
+const SNAP_TRUNCATION: f64 = 2e-3;
 
 /// Issue 9: the dual payload (balloon–parachute–line–payload–line–radio) flies: the ozonesonde
 /// hangs between the two lines, the 5 m line below it carries the radio's weight and drag, the

@@ -40,7 +40,7 @@ impl FailureParams {
                 return Err(FlightError::InvalidParameter {
                     key: "failure.line_break_element",
                     value: e as f64,
-                    requirement: "must be below string.elements",
+                    requirement: "must be below the number of line elements (every line of the train, counted from the radio)",
                 });
             }
         }

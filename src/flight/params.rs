@@ -8,6 +8,7 @@ use crate::solver::TdgOptions;
 use serde::Deserialize;
 
 use super::descent::{DescentParams, ParachuteParams};
+use super::train::{PayloadSegment, TrainPart};
 
 /// What the ball is: a gas balloon that expands, or a fixed sphere (validation).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -217,6 +218,17 @@ pub struct FlightParams {
     pub descent: DescentParams,
     /// A failure to fly, the line breaking ([`super::failure::FailureParams`]; default: none).
     pub failure: super::failure::FailureParams,
+    /// The train as a list of parts, top to bottom ([`TrainPart`]), instead of `balloon`,
+    /// `parachute`, `string` and `radio` (default: none, those keys). Emptied by
+    /// [`FlightParams::resolve_train`], which the config loader and [`Flight::new`] call.
+    ///
+    /// [`Flight::new`]: super::Flight::new
+    #[serde(with = "serde_yaml_ng::with::singleton_map_recursive")]
+    pub train: Option<Vec<TrainPart>>,
+    /// Payloads below the top line, each with the line under it, top to bottom (from
+    /// `train`; default: none).
+    #[serde(skip)]
+    pub payloads: Vec<PayloadSegment>,
     /// Wind CSV text for `wind.kind: table` (not from YAML; the caller reads the file).
     #[serde(skip)]
     pub wind_table_csv: Option<String>,
@@ -240,6 +252,8 @@ impl Default for FlightParams {
             parachute: Some(ParachuteParams::default()),
             descent: DescentParams::default(),
             failure: Default::default(),
+            train: None,
+            payloads: Vec::new(),
             wind_table_csv: None,
         }
     }

@@ -1,6 +1,6 @@
 //! Long runs and small findings of issue 10 around the command line: a 2 h flight at
-//! `--speed max` fed a wind field about every simulated second (ignored by default: about a
-//! minute; memory must stay flat), a closed stdout, and WAV files cut short or too slow.
+//! `--speed max` fed a wind field at least every simulated second (ignored by default: minutes;
+//! memory must stay flat), a closed stdout, and WAV files cut short or too slow.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -24,9 +24,9 @@ fn rss_bytes(pid: u32) -> Option<u64> {
     Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
 }
 
-/// `cargo test --release --test tests two_hour_flight -- --ignored --nocapture`
+/// `cargo test --test tests soak::two_hour -- --ignored --nocapture` (the test profile is optimised)
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "a 2 h flight: about a minute at --speed max; run by hand for the README figures"]
+#[ignore = "a 2 h flight: minutes at --speed max; run by hand for the README figures"]
 async fn two_hour_flight_at_speed_max_with_a_wind_field_every_second_keeps_memory_flat() {
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
@@ -35,6 +35,20 @@ async fn two_hour_flight_at_speed_max_with_a_wind_field_every_second_keeps_memor
         .arg("run")
         .arg(default_config())
         .args(["--no-dds", "--speed", "max", "--duration", "7200"])
+        // The turbulence default.yaml had before the fluctuation models were calibrated, as
+        // the wind campaign flies: the calibrated ones cost about three times as much, which
+        // puts a 2 h flight beyond half an hour on shared cores. Memory, which this test
+        // measures, is the same for both.
+        .args([
+            "--set",
+            "flight.wind.gusts.sigma_mps=0.3",
+            "--set",
+            "flight.wind.gusts.vertical_ratio=1.0",
+            "--set",
+            "flight.wind.vertical.enabled=false",
+            "--set",
+            "flight.balloon.wake.enabled=false",
+        ])
         .args([
             "--zenoh-port",
             &port.to_string(),
@@ -68,8 +82,8 @@ async fn two_hour_flight_at_speed_max_with_a_wind_field_every_second_keeps_memor
     let started = Instant::now();
     let mut samples: Vec<(f64, u64)> = Vec::new();
     let mut sent = 0u64;
-    // The node flies about 250 simulated seconds per wall second at --speed max: one field
-    // every 4 ms is about one per simulated second.
+    // The node flies 10 to 40 simulated seconds per wall second at --speed max on shared
+    // cores: one field every 10 ms is at least one per simulated second below 100×.
     while child.try_wait().unwrap().is_none() {
         let u = 5.0 + (sent % 20) as f64;
         let field = WindField {
@@ -82,13 +96,13 @@ async fn two_hour_flight_at_speed_max_with_a_wind_field_every_second_keeps_memor
         };
         let _ = publisher.put(field.to_cdr()).await;
         sent += 1;
-        if sent % 250 == 0
+        if sent % 100 == 0
             && let Some(rss) = rss_bytes(pid)
         {
             samples.push((started.elapsed().as_secs_f64(), rss));
         }
-        tokio::time::sleep(Duration::from_millis(4)).await;
-        assert!(started.elapsed() < Duration::from_secs(900), "no end");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+        assert!(started.elapsed() < Duration::from_secs(2400), "no end");
     }
     let out = child.wait_with_output().unwrap();
     let log = String::from_utf8_lossy(&out.stderr);
@@ -104,10 +118,16 @@ async fn two_hour_flight_at_speed_max_with_a_wind_field_every_second_keeps_memor
     assert!(n >= 10, "{n} samples");
     let early = samples[n / 10..n / 5].iter().map(|s| s.1).max().unwrap();
     let late = samples[9 * n / 10..].iter().map(|s| s.1).max().unwrap();
+    let mb = |b: u64| b as f64 / 1e6;
     println!(
-        "RSS early {:.1} MB, late {:.1} MB",
-        early as f64 / 1e6,
-        late as f64 / 1e6
+        "RSS at start {:.1} MB, middle {:.1} MB, end {:.1} MB; peak {:.1} MB; early {:.1} MB, late {:.1} MB; {:.1} s wall",
+        mb(samples[0].1),
+        mb(samples[n / 2].1),
+        mb(samples[n - 1].1),
+        mb(samples.iter().map(|s| s.1).max().unwrap()),
+        mb(early),
+        mb(late),
+        started.elapsed().as_secs_f64()
     );
     assert!(late < early + 10_000_000, "memory grew: {early} → {late}");
     assert!(late < 100_000_000);

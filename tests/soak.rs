@@ -61,6 +61,14 @@ async fn two_hour_flight_at_speed_max_with_a_wind_field_every_second_keeps_memor
         .spawn()
         .unwrap();
     let pid = child.id();
+    // Read as the node writes it: a pipe left unread fills after 64 kB of log and stalls the
+    // node on its next line (the first run of this test stalled so, its flight thread blocked).
+    let mut stderr = child.stderr.take().unwrap();
+    let log_reader = std::thread::spawn(move || {
+        let mut log = String::new();
+        let _ = std::io::Read::read_to_string(&mut stderr, &mut log);
+        log
+    });
     let mut config = zenoh::Config::default();
     for (k, v) in [
         ("mode", "\"peer\"".to_owned()),
@@ -104,9 +112,9 @@ async fn two_hour_flight_at_speed_max_with_a_wind_field_every_second_keeps_memor
         tokio::time::sleep(Duration::from_millis(10)).await;
         assert!(started.elapsed() < Duration::from_secs(2400), "no end");
     }
-    let out = child.wait_with_output().unwrap();
-    let log = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{log}");
+    let status = child.wait().unwrap();
+    let log = log_reader.join().unwrap();
+    assert!(status.success(), "{log}");
     let summary = log.lines().find(|l| l.starts_with("stopped (")).unwrap();
     println!("{summary}");
     println!("{sent} wind fields sent; RSS (wall s, MB):");

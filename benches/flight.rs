@@ -1,9 +1,10 @@
 //! Wall time and real-time factor of the whole default flight (launch, burst, descent,
 //! landing) and of 120 s of case B (`cargo bench --bench flight`), with the solver's work
-//! counters; the default flight also at longer nominal slabs, with the statistics that show
-//! what the step length changes, and `launch-config/default.yaml` itself, whose gust field
-//! (64 waves at every string point) is what a gusty flight pays for. The flight core alone:
-//! no outputs are sampled (a twin adds the equations-of-motion accelerations of its samples).
+//! counters split at the burst (where the time goes: ascent or descent); the default flight
+//! also at longer nominal slabs, and `launch-config/default.yaml` itself twice: with every
+//! model on (gusts, vertical air motion, wake: what a realistic flight pays for) and with the
+//! fluctuation models off. The flight core alone: no outputs are sampled (a twin adds the
+//! equations-of-motion accelerations of its samples).
 
 use sondetwin::flight::{Flight, FlightParams, StepOutcome};
 use std::time::Instant;
@@ -32,13 +33,11 @@ fn run(name: &str, params: FlightParams, seed: u64, until_s: Option<f64>) {
             StepOutcome::Burst { time_s, altitude_m } => {
                 outcome = format!("burst at {altitude_m:.1} m, t = {time_s:.1} s");
                 ascent = format!(", mean ascent {:.4} m/s", altitude_m / time_s);
-                burst_stats = Some((start.elapsed().as_secs_f64(), f.stats().steps));
+                burst_stats = Some((start.elapsed().as_secs_f64(), cpu_time_s(), f.stats()));
             }
             StepOutcome::Landed(l) => {
-                let (w, steps) = burst_stats.unwrap_or_default();
                 outcome = format!(
-                    "{outcome}; landed at t = {:.1} s, touchdown {:.2} m/s (ascent {w:.3} s wall, \
-                     {steps} steps)",
+                    "{outcome}; landed at t = {:.1} s, touchdown {:.2} m/s",
                     l.time_s, l.touchdown_speed_mps
                 );
                 break;
@@ -62,6 +61,30 @@ fn run(name: &str, params: FlightParams, seed: u64, until_s: Option<f64>) {
         st.jacobian_evaluations,
         st.rejected_slabs
     );
+    if let Some((w, c, a)) = burst_stats {
+        // Where the time goes: the work before and after the burst.
+        let cpu = |c0: Option<f64>, c1: Option<f64>| {
+            c0.zip(c1)
+                .map_or_else(String::new, |(a, b)| format!(" (cpu {:.2} s)", b - a))
+        };
+        println!(
+            "  ascent: wall {w:.3} s{}, steps {}, Newton {}, Jacobians {}, rejected {}",
+            cpu(cpu0, c),
+            a.steps,
+            a.newton_iterations,
+            a.jacobian_evaluations,
+            a.rejected_slabs
+        );
+        println!(
+            "  descent: wall {:.3} s{}, steps {}, Newton {}, Jacobians {}, rejected {}",
+            wall - w,
+            cpu(c, cpu_time_s()),
+            st.steps - a.steps,
+            st.newton_iterations - a.newton_iterations,
+            st.jacobian_evaluations - a.jacobian_evaluations,
+            st.rejected_slabs - a.rejected_slabs
+        );
+    }
 }
 
 fn main() {
@@ -85,8 +108,18 @@ fn main() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");
     let yaml = sondetwin::config::load(&path, &[]).expect("launch-config/default.yaml");
     run(
-        "launch-config/default.yaml (gusts), whole flight",
-        yaml.config.flight,
+        "launch-config/default.yaml, every model on (gusts, vertical air motion, wake), whole flight",
+        yaml.config.flight.clone(),
+        yaml.config.seed,
+        None,
+    );
+    let mut calm = yaml.config.flight;
+    calm.wind.gusts.enabled = false;
+    calm.wind.vertical.enabled = false;
+    calm.balloon.wake.enabled = false;
+    run(
+        "launch-config/default.yaml, fluctuation models off, whole flight",
+        calm,
         yaml.config.seed,
         None,
     );

@@ -97,10 +97,24 @@ fn shared_flights_reproduce_the_readme_band_figures() {
     }
 }
 
-// Issue 9's fidelity target, not met on the merged whole-flight physics: with the air's
-// acceleration on the ball, the calibration done before it gives vertical std ×1.68 (2–5 km)
-// and ×1.47 (5–10 km) and east std ×2.80 (25–30 km) of the shared flights' median. Run it with
-// `--ignored` to see the bands; it is the acceptance test of the recalibration still to do.
+/// Issue 9's fidelity target: `launch-config/default.yaml`'s own decoded frames against the
+/// median of the three shared flights, every 5 km band from 2 to 30 km (mean ascent ±12 %,
+/// vertical std ×0.7–1.4, east std ×0.6–1.6) and the share of vertical power at 2.5–10 s
+/// between 8 and 16 km (0.35–0.70). It flies the default flight once, to the burst (the bands
+/// are of the ascent).
+///
+/// Not met yet, so ignored (run it with `--ignored` to see the bands): the calibration predates
+/// the air's acceleration on the ball (last run: vertical std ×1.68 and ×1.47 at 2–5 and 5–10
+/// km, east std ×2.80 at 25–30 km, mean ascent ×1.13, 1.16, 1.25 at 5–10, 20–25 and 25–30 km:
+/// the crews' fill climbs too fast in the stratosphere). Flown with the gusts off, the wake and
+/// the vertical air motion alone give vertical std 1.31, 1.38, 1.38, 1.22, 1.16, 1.18 m/s
+/// (bands 2–5 … 25–30 km; the vertical air motion alone 0.36–0.46, at periods the 61 s mean
+/// mostly keeps: share 0.08) and east std 0.27–0.95 m/s; so the wake's drag fluctuation makes
+/// most of the vertical std, too much at 2–10 km, and the gusts make the east std, whose
+/// response grows with height to ×2.8 of the flights at 25–30 km while ×0.9 at 2–10 km. No
+/// single gust σ meets both ends: the gusts need an intensity falling with height above about
+/// 20 km. It flies the gusty ascent in far more than the ~60 s a test may take: 756 s of cpu
+/// (2481 s wall) on the shared 2-core machine under load, test profile.
 #[test]
 #[ignore = "fluctuation calibration predates the air-acceleration term; see the comment"]
 fn default_flight_meets_the_fluctuation_bands_of_the_shared_flights() {
@@ -135,8 +149,11 @@ fn default_flight_meets_the_fluctuation_bands_of_the_shared_flights() {
             show(&b.vertical_std),
             show(&b.east_std)
         );
-        // Mean ascent is flight9's (drag law and fill); it is printed, not asserted here.
-        for (name, c) in [("vertical std", &b.vertical_std), ("east std", &b.east_std)] {
+        for (name, c) in [
+            ("mean ascent", &b.mean_ascent),
+            ("vertical std", &b.vertical_std),
+            ("east std", &b.east_std),
+        ] {
             if c.pass != Some(true) {
                 failed.push(format!("{band} {name}"));
             }

@@ -71,12 +71,17 @@ fn radio_peak_specific_force_converges_with_the_step_over_the_first_120_s() {
 }
 
 /// Issue 9 asks that the radio's peak specific force over burst ± 30 s agree within 3 % at
-/// Δt = 0.1, 0.05 and 0.025 s; it does not yet (measured 90.3, 64.6 and 62.0 m/s²): the burst
-/// instant is found exactly and the slabs after it are 0.01 s in every run, but the peak is
-/// the radio's snatch on the string gone slack at burst, which depends on the pendulum's
-/// swing at the burst, and over 950 s of flight the swing's phase still differs at Δt = 0.1.
-/// What holds is the agreement of the two finer steps (within 5 %), asserted here, with all
-/// three printed. The default train in calm air (no fluctuation models: their forcing is
+/// Δt = 0.1, 0.05 and 0.025 s; it does not yet (measured 90.3, 64.6 and 62.0 m/s²). Not the
+/// state at the burst: the burst instant is found exactly (954.84 s in every run) and the whole
+/// state there agrees between Δt = 0.1 and 0.05 s to 6.5e-5 m and 8e-8 m/s. Not the event slabs
+/// alone either: they are 0.01 s after the burst in every run, and at 0.005 s the three peaks
+/// are 72.3, 65.7 and 63.3 m/s², at 0.0025 s 55.6 and 79.7 (Δt = 0.1, 0.05). The snatch on the
+/// string gone slack is so sensitive that states agreeing to 1e-7 part within 2 s: sampled at
+/// 20 kHz, Δt = 0.1 shows a 706 m/s² spike 1.2 s after the burst and Δt = 0.05 one of 109 m/s²
+/// at 1.6 s, and equations of motion taken at the slab nodes only (blended between them) keep
+/// the 0.1 s run's spike (151.5, 61.9, 58.7 m/s²), so it is in the solution, not in the
+/// sampling. What holds is the agreement of the two finer steps (within 5 %), asserted here,
+/// with all three printed. The default train in calm air (no fluctuation models: their forcing is
 /// not the question here), with a 1.7 m burst diameter so that it bursts at about 4 km, ten
 /// minutes after launch, instead of 33 km: the burst, the falling radio's snatch on the
 /// string and the parachute's opening are the same events.

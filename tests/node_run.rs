@@ -102,11 +102,20 @@ fn speed_100_publishes_600_telemetry_in_order_in_about_6_s() {
     let rec = dir.path().join("run.mcap");
     let port = free_port();
     let started = Instant::now();
+    // The pacing and ordering of the node are the question, not the physics: the calibrated
+    // fluctuation models fly default.yaml at about 10× real time on two shared cores, so they
+    // are off here (the gust-free flight flies thousands of times faster than real time).
     let child = node(&[
         "--speed",
         "100",
         "--duration",
         "600",
+        "--set",
+        "flight.wind.gusts.enabled=false",
+        "--set",
+        "flight.wind.vertical.enabled=false",
+        "--set",
+        "flight.balloon.wake.enabled=false",
         "--no-dds",
         "--record",
         rec.to_str().unwrap(),

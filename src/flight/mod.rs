@@ -260,6 +260,18 @@ fn positive(key: &'static str, value: f64) -> Result<f64, FlightError> {
     }
 }
 
+fn non_negative(key: &'static str, value: f64) -> Result<f64, FlightError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(FlightError::InvalidParameter {
+            key,
+            value,
+            requirement: "must be finite and >= 0",
+        })
+    }
+}
+
 impl Flight {
     /// Builds the flight; `seed` drives the gusts (and nothing else).
     pub fn new(mut params: FlightParams, seed: u64) -> Result<Self, FlightError> {
@@ -304,13 +316,7 @@ impl Flight {
         }
         positive("normalisation_alpha", params.normalisation_alpha)?;
         positive("event_step_s", params.event_step_s)?;
-        if !(params.event_window_s.is_finite() && params.event_window_s >= 0.0) {
-            return Err(FlightError::InvalidParameter {
-                key: "event_window_s",
-                value: params.event_window_s,
-                requirement: "must be finite and >= 0",
-            });
-        }
+        non_negative("event_window_s", params.event_window_s)?;
         for seg in &params.payloads {
             let l = &seg.line;
             if l.elements < 1 {
@@ -325,19 +331,9 @@ impl Flight {
             positive("train.line.diameter_m", l.diameter_m)?;
             positive("train.line.mass_per_length_kgpm", l.mass_per_length_kgpm)?;
             positive("train.payload.mass_kg", seg.payload.mass_kg)?;
-            for (key, v) in [
-                ("train.payload.drag_area_m2", seg.payload.drag_area_m2),
-                ("train.payload.volume_m3", seg.payload.volume_m3),
-                ("train.payload.added_mass_kg", seg.payload.added_mass_kg),
-            ] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(FlightError::InvalidParameter {
-                        key,
-                        value: v,
-                        requirement: "must be finite and >= 0",
-                    });
-                }
-            }
+            non_negative("train.payload.drag_area_m2", seg.payload.drag_area_m2)?;
+            non_negative("train.payload.volume_m3", seg.payload.volume_m3)?;
+            non_negative("train.payload.added_mass_kg", seg.payload.added_mass_kg)?;
         }
         params.solver.validate()?;
         // Elements count from the radio end over every line of the train.

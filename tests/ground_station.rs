@@ -874,6 +874,76 @@ fn frames_holds_what_the_chosen_station_heard() {
     println!("{}", report.trim());
 }
 
+/// Both of the reference decoder's humidity methods read the simulated humidity over a
+/// whole flight (ascent, burst, descent), and the frames carry every calibration fragment a
+/// real sonde fills.
+#[test]
+fn both_humidity_methods_read_the_simulated_humidity_over_a_whole_flight() {
+    use sondetwin::downlink::calibration::{FRAGMENTS, ZERO_FRAGMENTS};
+    use sondetwin::downlink::decoder::Rs41Decoder;
+    use sondetwin::downlink::ptu::profile_humidity_pct;
+    let overrides: Vec<&str> = crate::interop_peers::WITHOUT_FLUCTUATIONS
+        .iter()
+        .copied()
+        .filter(|s| *s != "--set")
+        .collect();
+    let owned: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let loaded = sondetwin::config::load(&default_config(), &owned).unwrap();
+    let profile = loaded.config.downlink.ptu.humidity_profile.clone();
+    let frames = twin_frames(&overrides, 20_000.0);
+    assert!(
+        frames.iter().any(|f| f.truth.descending),
+        "the flight has no descent"
+    );
+    let mut dec = Rs41Decoder::new();
+    let mut fragments = [false; FRAGMENTS];
+    let (mut n, mut worst_matrix, mut worst_empirical) = (0usize, (0.0f64, 0.0), (0.0f64, 0.0));
+    let (mut sum_matrix, mut sum_empirical) = (0.0, 0.0);
+    for f in &frames {
+        let d = dec.decode(&f.frame.bytes).unwrap();
+        if let Some(s) = &d.status {
+            if s.fragment.iter().any(|&b| b != 0) {
+                fragments[usize::from(s.subframe)] = true;
+            }
+        }
+        let (Some(matrix), Some(empirical)) = (d.ptu.humidity_pct, d.ptu.humidity_empirical_pct)
+        else {
+            continue;
+        };
+        let truth = profile_humidity_pct(&profile, f.truth.position_enu_m[2]);
+        let z = f.truth.position_enu_m[2];
+        let (em, ee) = ((matrix - truth).abs(), (empirical - truth).abs());
+        if em > worst_matrix.0 {
+            worst_matrix = (em, z);
+        }
+        if ee > worst_empirical.0 {
+            worst_empirical = (ee, z);
+        }
+        sum_matrix += em;
+        sum_empirical += ee;
+        n += 1;
+    }
+    println!(
+        "{n} frames with humidity of {}: matrix method mean error {:.3} %RH, worst {:.3} at {:.0} m; \
+         empirical method mean {:.3} %RH, worst {:.3} at {:.0} m",
+        frames.len(),
+        sum_matrix / n as f64,
+        worst_matrix.0,
+        worst_matrix.1,
+        sum_empirical / n as f64,
+        worst_empirical.0,
+        worst_empirical.1
+    );
+    assert!(
+        n + 60 > frames.len(),
+        "humidity missing from {} frames",
+        frames.len() - n
+    );
+    assert!(worst_matrix.0 < 5.0 && worst_empirical.0 < 5.0);
+    let empty: Vec<usize> = (0..FRAGMENTS).filter(|&i| !fragments[i]).collect();
+    assert_eq!(empty, ZERO_FRAGMENTS.to_vec(), "fragments without data");
+}
+
 #[test]
 fn battery_satellites_and_the_burst_kill_countdown_vary_as_on_a_real_sonde() {
     use sondetwin::downlink::decoder::Rs41Decoder;

@@ -84,15 +84,319 @@ pub const PRESSURE_FRAGMENTS: &[std::ops::RangeInclusive<usize>] = &[0x21..=0x21
 pub const SIM_COUNTS_PER_OHM: f64 = 175.0;
 /// The simulator's reference resistors, Ω.
 pub const SIM_RF: [f32; 2] = [750.0, 1100.0];
-/// Vaisala's temperature polynomial, which the simulator reuses.
+/// Vaisala's temperature polynomial, which the simulator reuses for both sensors.
 pub const SIM_CO1: [f32; 3] = [-243.911, 0.187_654, 8.2e-6];
-/// Humidity reference counts (f1, f2) of the simulator: RH = 100 (f − f1)/(f2 − f1).
-pub const SIM_HUMIDITY_REF: [u32; 2] = [100_000, 1_100_000];
+/// The air-temperature sensor's calibration (gain, offset °C, relative correction), of the
+/// size a real sonde's has.
+pub const SIM_CAL_T1: [f32; 3] = [1.12, -0.05, 0.003];
+/// The humidity-sensor temperature sensor's calibration.
+pub const SIM_CAL_T2: [f32; 3] = [1.25, -0.25, 0.006];
+/// Humidity reference capacitances Cf1, Cf2, pF.
+pub const SIM_CF: [f32; 2] = [0.0, 47.0];
+/// Humidity calibration calH: the sensor's dry capacitance (pF) and the scale of the
+/// normalised capacitance Cp = (C/calH₀ − 1)·calH₁.
+pub const SIM_CAL_H: [f32; 2] = [44.0, 5.0];
+/// Pressure factors corHp of the humidity correction.
+pub const SIM_COR_HP: [f32; 3] = [0.05, 1.5e-4, 1.2e-4];
+/// Temperature cubics corHt of the humidity correction (3 × 4).
+pub const SIM_COR_HT: [f32; 12] = [
+    -0.02, 0.3, -0.5, 0.35, -10.0, 40.0, -15.0, -20.0, 8.0, -35.0, 12.0, 22.0,
+];
+/// How far the RS41 heats its humidity sensor above the air, °C: the sensor's own
+/// temperature (MEAS 0x12) reads this much warmer, and the decoders' matrix method
+/// converts its relative humidity back to the air's with the vapour pressures at both.
+pub const SIM_HUMIDITY_SENSOR_HEATING_C: f64 = 5.0;
+/// Humidity reference counts (f1, f2) of the simulator.
+pub const SIM_HUMIDITY_REF: [u32; 2] = [200_000, 1_200_000];
 /// Pressure low reference count of the simulator.
 pub const SIM_PRESSURE_F1: u32 = 1_000;
-/// Pressure count span f2 − f1 of the simulator: P = 100 (f2 − f1)/(f − f1) hPa, which keeps
-/// every pressure above about 1 hPa inside a u24 count.
+/// Pressure count span f2 − f1 of the simulator: with P24 = 100 the pressure is about
+/// 100 (f2 − f1)/(f − f1) hPa, which keeps every pressure above about 1 hPa inside a u24 count.
 pub const SIM_PRESSURE_SPAN: u32 = 167_000;
+/// The simulator's pressure polynomial by decoder index (P0..P24; 15, 17–19 and 21–23 are not
+/// stored): P ≈ a0 with small terms in the sensor temperature a1 (°C) and in a0², a0³…, of
+/// the size a real sensor's corrections have (a few hPa at most); monotone in a0.
+pub const SIM_PRESSURE_POLY: [f32; 25] = [
+    0.15, 2.0e-3, -3.0e-5, 1.0e-7, // a0⁰ · a1^k
+    1.0, 4.0e-5, -6.0e-7, 2.0e-9, // a0¹
+    2.0e-6, -1.0e-8, 5.0e-11, -1.0e-13, // a0²
+    -1.0e-9, 4.0e-12, -1.0e-14, 0.0, // a0³
+    5.0e-13, 0.0, 0.0, 0.0, // a0⁴
+    -1.0e-16, 0.0, 0.0, 0.0,   // a0⁵
+    100.0, // P24: the count scale
+];
+/// Fragments a real RS41 leaves all zero (seen in real calibration arrays); every other
+/// fragment carries data, and so does the simulator's (pressure ones only with a sensor).
+pub const ZERO_FRAGMENTS: [usize; 4] = [0x10, 0x11, 0x14, 0x1D];
+/// Fragments holding only the pressure polynomial, all zero without a pressure sensor.
+pub const PRESSURE_ONLY_FRAGMENTS: std::ops::RangeInclusive<usize> = 0x26..=0x29;
+/// Byte ranges of factory data that ground stations do not read (board configuration and
+/// serials, further sensor constants). A real sonde fills them; the simulator writes a fixed
+/// pattern of its own so the fragments are not empty and the CRC covers realistic content.
+const FACTORY_FILL: [std::ops::Range<usize>; 7] = [
+    0x004..0x00D,
+    0x017..0x03D,
+    0x150..0x160,
+    0x160..0x1D0,
+    0x1E0..0x218,
+    0x22C..0x25E,
+    0x2EA..0x320,
+];
+
+/// Saturation vapour pressure ratio e_s(tu)/e_s(t) of the matrix method (Hyland–Wexler).
+fn vapour_ratio(t_c: f64, tu_c: f64) -> f64 {
+    saturation_vapour_pressure_pa(tu_c + 273.15) / saturation_vapour_pressure_pa(t_c + 273.15)
+}
+
+/// The coefficients of a platinum-resistor channel (air or humidity-sensor temperature).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TemperatureCoefficients {
+    /// Reference resistors Rf1, Rf2, Ω.
+    pub rf: [f64; 2],
+    /// Polynomial co.
+    pub co: [f64; 3],
+    /// Calibration calT (gain, offset, relative correction).
+    pub cal_t: [f64; 3],
+}
+
+impl TemperatureCoefficients {
+    /// The decoders' formula: °C from a count triple.
+    pub fn temperature_c(&self, counts: [u32; 3]) -> f64 {
+        let [f, f1, f2] = counts.map(f64::from);
+        let [rf1, rf2] = self.rf;
+        let g = (f2 - f1) / (rf2 - rf1);
+        let rb = (f1 * rf2 - f2 * rf1) / (f2 - f1);
+        let r = (f / g - rb) * self.cal_t[0];
+        (self.co[0] + self.co[1] * r + self.co[2] * r * r + self.cal_t[1]) * (1.0 + self.cal_t[2])
+    }
+
+    /// The count triple that reads `t_c`, with references at `SIM_COUNTS_PER_OHM` (so the
+    /// offset Rb is zero).
+    pub fn counts(&self, t_c: f64) -> [u32; 3] {
+        let [a, b, c] = self.co;
+        let target = t_c / (1.0 + self.cal_t[2]) - self.cal_t[1];
+        // Solve a + bR + cR² = target for the positive root, in the form that stays exact as
+        // c → 0.
+        let disc = (b * b - 4.0 * c * (a - target)).max(0.0);
+        let r = 2.0 * (target - a) / (b + disc.sqrt()) / self.cal_t[0];
+        let k = SIM_COUNTS_PER_OHM;
+        [
+            clamp_u24(r * k),
+            clamp_u24(self.rf[0] * k),
+            clamp_u24(self.rf[1] * k),
+        ]
+    }
+}
+
+/// The coefficients of the humidity capacitor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HumidityCoefficients {
+    /// Reference capacitances Cf1, Cf2, pF.
+    pub cf: [f64; 2],
+    /// calH.
+    pub cal_h: [f64; 2],
+    /// The 7 × 6 matrix mtxH, row j for Cp^j, column k for ((Tu − 20)/180)^k.
+    pub mtx_h: [f64; 42],
+    /// corHp.
+    pub cor_hp: [f64; 3],
+    /// corHt.
+    pub cor_ht: [f64; 12],
+}
+
+impl HumidityCoefficients {
+    /// Normalised capacitance Cp of the count fraction fh = (f − f1)/(f2 − f1).
+    fn cp(&self, fh: f64) -> f64 {
+        let cap = self.cf[0] + (self.cf[1] - self.cf[0]) * fh;
+        (cap / self.cal_h[0] - 1.0) * self.cal_h[1]
+    }
+
+    /// Cp corrected for pressure with corHp (3 factors b_i) and corHt (3 cubics L_i in the
+    /// normalised sensor temperature): Cp − Σ L_i·(b_i·p/(1 + b_i·p) − b_i·Cp^i/(1 + b_i)),
+    /// p in units of 1000 hPa.
+    fn corrected_cp(&self, cp: f64, tu_c: f64, p_hpa: f64) -> f64 {
+        let tn = (tu_c - 20.0) / 180.0;
+        let p = p_hpa / 1000.0;
+        let mut correction = 0.0;
+        let mut cp_i = 1.0;
+        for i in 0..3 {
+            let mut l = 0.0;
+            let mut tn_j = 1.0;
+            for j in 0..4 {
+                l += self.cor_ht[4 * i + j] * tn_j;
+                tn_j *= tn;
+            }
+            let b = self.cor_hp[i];
+            correction += l * (b * p / (1.0 + b * p) - b * cp_i / (1.0 + b));
+            cp_i *= cp;
+        }
+        cp - correction
+    }
+
+    /// The matrix method (the reference decoder's second, "advanced" one), before clamping:
+    /// Σ mtxH[j][k]·Cp^j·((Tu − 20)/180)^k · e_s(Tu)/e_s(T), with Cp corrected for the
+    /// ambient pressure `p_hpa` (measured, or estimated from the altitude).
+    pub fn matrix_rh(&self, fh: f64, t_c: f64, tu_c: f64, p_hpa: f64) -> f64 {
+        let cp = self.corrected_cp(self.cp(fh), tu_c, p_hpa);
+        let tn = (tu_c - 20.0) / 180.0;
+        let mut rh = 0.0;
+        let mut cp_j = 1.0;
+        for j in 0..7 {
+            let mut tn_k = 1.0;
+            for k in 0..6 {
+                rh += self.mtx_h[6 * j + k] * cp_j * tn_k;
+                tn_k *= tn;
+            }
+            cp_j *= cp;
+        }
+        rh * vapour_ratio(t_c, tu_c)
+    }
+
+    /// The empirical method (the reference decoder's first one), before clamping: linear in
+    /// fh with a1 = 350/calH₀, a0 = 7.5, and temperature compensations in the air
+    /// temperature below 0, −20 and −40 °C.
+    pub fn empirical_rh(&self, fh: f64, t_c: f64) -> f64 {
+        let a1 = 350.0 / self.cal_h[0];
+        let mut rh = 100.0 * (a1 * fh - 7.5) - t_c / 5.5;
+        rh *= empirical_cold_factor(t_c);
+        rh
+    }
+
+    /// The count fraction at which the empirical method reads `rh_pct` at `t_c`.
+    pub fn empirical_fraction(&self, rh_pct: f64, t_c: f64) -> f64 {
+        let a1 = 350.0 / self.cal_h[0];
+        let r = rh_pct / empirical_cold_factor(t_c) + t_c / 5.5;
+        (r / 100.0 + 7.5) / a1
+    }
+
+    /// The count fraction at which the matrix method reads `rh_pct` (bisection around the
+    /// empirical method's fraction, where the fit makes both agree; the matrix relation is
+    /// monotone there).
+    pub fn matrix_fraction(&self, rh_pct: f64, t_c: f64, tu_c: f64, p_hpa: f64) -> f64 {
+        let centre = self.empirical_fraction(rh_pct, t_c);
+        let (mut lo, mut hi) = (centre - 0.05, centre + 0.05);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if self.matrix_rh(mid, t_c, tu_c, p_hpa) < rh_pct {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+}
+
+/// The empirical method's cold compensation factor.
+fn empirical_cold_factor(t_c: f64) -> f64 {
+    let mut f = 1.0;
+    if t_c < -20.0 {
+        f *= 1.0 + (-20.0 - t_c) / 100.0;
+    }
+    if t_c < -40.0 {
+        f *= 1.0 + (-40.0 - t_c) / 120.0;
+    }
+    f
+}
+
+/// The simulator's humidity coefficients with its matrix, as the decoder reads them back
+/// (every value rounded to f32 as the array stores it).
+pub fn sim_humidity() -> &'static HumidityCoefficients {
+    static FITTED: std::sync::OnceLock<HumidityCoefficients> = std::sync::OnceLock::new();
+    FITTED.get_or_init(|| {
+        let mut h = HumidityCoefficients {
+            cf: SIM_CF.map(f64::from),
+            cal_h: SIM_CAL_H.map(f64::from),
+            mtx_h: [0.0; 42],
+            cor_hp: SIM_COR_HP.map(f64::from),
+            cor_ht: SIM_COR_HT.map(f64::from),
+        };
+        h.mtx_h = fit_humidity_matrix(&h).map(|m| f64::from(m as f32));
+        h
+    })
+}
+
+/// Rows of the matrix the fit uses: Cp^j for j ≤ 4, like a real sonde's matrix, whose last
+/// rows are zero.
+const MATRIX_ROWS: usize = 5;
+
+/// Fits mtxH so that the matrix method reads what the empirical method reads from the same
+/// counts, over the air temperatures, humidities and pressures a flight meets, with the
+/// sensor heated by `SIM_HUMIDITY_SENSOR_HEATING_C`. The simulator then encodes the counts
+/// from the matrix method exactly, and the empirical method agrees within the fit's error.
+/// A least-squares fit (SVD), deterministic, run once.
+fn fit_humidity_matrix(h: &HumidityCoefficients) -> [f64; 42] {
+    let mut rows: Vec<[f64; 6 * MATRIX_ROWS]> = Vec::new();
+    let mut targets = Vec::new();
+    let mut t_c = -90.0;
+    while t_c <= 45.0 {
+        let tu_c = t_c + SIM_HUMIDITY_SENSOR_HEATING_C;
+        let tn = (tu_c - 20.0) / 180.0;
+        // The pressures where such an air temperature occurs: the standard troposphere's
+        // level for it, a warmer and a colder day's, and the stratosphere's for the cold end.
+        let z_std = ((15.0 - t_c) / 0.0065).clamp(0.0, 11_000.0);
+        let mut pressures = vec![
+            standard_pressure_hpa(z_std),
+            standard_pressure_hpa((z_std - 1500.0).max(0.0)),
+            standard_pressure_hpa(z_std + 1500.0),
+        ];
+        if t_c < -40.0 {
+            pressures.extend([100.0, 30.0, 10.0, 3.0]);
+        }
+        let mut rh = 0.0;
+        while rh <= 100.0 {
+            let fh = h.empirical_fraction(rh, t_c);
+            for &p in &pressures {
+                let cp = h.corrected_cp(h.cp(fh), tu_c, p);
+                let mut row = [0.0; 6 * MATRIX_ROWS];
+                let mut cp_j = 1.0;
+                for j in 0..MATRIX_ROWS {
+                    let mut tn_k = 1.0;
+                    for k in 0..6 {
+                        row[6 * j + k] = cp_j * tn_k;
+                        tn_k *= tn;
+                    }
+                    cp_j *= cp;
+                }
+                rows.push(row);
+                targets.push(rh / vapour_ratio(t_c, tu_c));
+            }
+            rh += 5.0;
+        }
+        t_c += 2.5;
+    }
+    let a = nalgebra::DMatrix::from_fn(rows.len(), 6 * MATRIX_ROWS, |r, c| rows[r][c]);
+    let b = nalgebra::DVector::from_vec(targets);
+    let x = a
+        .svd(true, true)
+        .solve(&b, 1e-12)
+        .expect("the SVD was computed with both factors");
+    let mut m = [0.0; 42];
+    m[..6 * MATRIX_ROWS].copy_from_slice(x.as_slice());
+    m
+}
+
+/// The simulator's pressure coefficients by decoder index, as stored (f32).
+fn sim_pressure_poly() -> [f64; 25] {
+    SIM_PRESSURE_POLY.map(f64::from)
+}
+
+/// The decoders' pressure polynomial: hPa from a0 = P24/((f − f1)/(f2 − f1)) and the
+/// pressure-sensor temperature a1, °C.
+pub fn pressure_polynomial(coeff: &[f64; 25], a0: f64, a1: f64) -> f64 {
+    let mut p = 0.0;
+    let mut a0_j = 1.0;
+    for j in 0..6 {
+        let mut a1_k = 1.0;
+        for k in 0..4 {
+            if 4 * j + k < 24 {
+                p += coeff[4 * j + k] * a0_j * a1_k;
+            }
+            a1_k *= a1;
+        }
+        a0_j *= a0;
+    }
+    p
+}
 
 /// The 51 × 16 bytes a sonde cycles through, built by the simulator.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -132,35 +436,65 @@ fn put_f32(bytes: &mut [u8], at: usize, v: f32) {
     bytes[at..at + 4].copy_from_slice(&v.to_le_bytes());
 }
 
+/// Byte `k` of factory range `n`: a fixed, never-zero pattern (ASCII digits in the serial
+/// strings' range, small words elsewhere).
+fn factory_byte(n: usize, k: usize) -> u8 {
+    if FACTORY_FILL[n].start == 0x22C {
+        b'0' + ((k * 7 + 3) % 10) as u8
+    } else {
+        (((n + 1) * 37 + k * 11) % 251 + 1) as u8
+    }
+}
+
 impl CalibrationArray {
-    /// The simulator's calibration: Rb = 0 so R = f/175 Ω, Vaisala's temperature polynomial,
-    /// linear humidity, pressure inversely proportional to the count (see `encode_*`).
+    /// The simulator's calibration: every coefficient a decoder reads (the `SIM_*` values,
+    /// the humidity matrix from `sim_humidity`), the identity, and factory data where the
+    /// decoders read nothing, so every fragment a real sonde fills is filled.
     pub fn simulator(id: &SondeIdentity) -> CalibrationArray {
         let mut b = vec![0u8; CAL_LEN];
         b[offset::FREQUENCY..offset::FREQUENCY + 2]
             .copy_from_slice(&frequency_word(id.tx_frequency_mhz).to_le_bytes());
+        // Factory data first: the named fields below overwrite whatever of it they share.
+        for (n, range) in FACTORY_FILL.iter().enumerate() {
+            for (k, at) in range.clone().enumerate() {
+                b[at] = factory_byte(n, k);
+            }
+        }
         put_str(&mut b, offset::SERIAL, 8, &id.serial);
         b[offset::FIRMWARE..offset::FIRMWARE + 2].copy_from_slice(&id.firmware.to_le_bytes());
         put_f32(&mut b, offset::RF, SIM_RF[0]);
         put_f32(&mut b, offset::RF + 4, SIM_RF[1]);
-        put_f32(&mut b, offset::CF, 1.0);
-        put_f32(&mut b, offset::CF + 4, 101.0);
-        for (cal_co, cal_t) in [(offset::CO1, offset::CAL_T1), (offset::CO2, offset::CAL_T2)] {
-            for (k, c) in SIM_CO1.iter().enumerate() {
-                put_f32(&mut b, cal_co + 4 * k, *c);
+        put_f32(&mut b, offset::CF, SIM_CF[0]);
+        put_f32(&mut b, offset::CF + 4, SIM_CF[1]);
+        for (cal_co, cal_t, values) in [
+            (offset::CO1, offset::CAL_T1, SIM_CAL_T1),
+            (offset::CO2, offset::CAL_T2, SIM_CAL_T2),
+        ] {
+            for k in 0..3 {
+                put_f32(&mut b, cal_co + 4 * k, SIM_CO1[k]);
+                put_f32(&mut b, cal_t + 4 * k, values[k]);
             }
-            put_f32(&mut b, cal_t, 1.0);
         }
-        put_f32(&mut b, offset::CAL_H, 1.0);
-        put_f32(&mut b, offset::CAL_H + 4, 1.0);
-        put_f32(&mut b, offset::MTX_H + 4 * 6, 1.0);
+        put_f32(&mut b, offset::CAL_H, SIM_CAL_H[0]);
+        put_f32(&mut b, offset::CAL_H + 4, SIM_CAL_H[1]);
+        for (k, m) in sim_humidity().mtx_h.iter().enumerate() {
+            put_f32(&mut b, offset::MTX_H + 4 * k, *m as f32);
+        }
+        for (k, c) in SIM_COR_HP.iter().enumerate() {
+            put_f32(&mut b, offset::COR_H + 4 * k, *c);
+        }
+        for (k, c) in SIM_COR_HT.iter().enumerate() {
+            put_f32(&mut b, offset::COR_HT + 4 * k, *c);
+        }
         put_str(&mut b, offset::VARIANT, 10, &id.variant);
         put_str(&mut b, offset::MAINBOARD, 10, &id.mainboard);
+        let has_pressure = id.variant.as_bytes().get(7) == Some(&b'P');
         for &(index, at) in &PRESSURE_COEFF_AT {
-            let v = match index {
-                4 => 1.0,
-                24 => 100.0,
-                _ => 0.0,
+            // Without a pressure sensor the polynomial is all zero, as on a real RS41-SG.
+            let v = if has_pressure {
+                SIM_PRESSURE_POLY[index]
+            } else {
+                0.0
             };
             put_f32(&mut b, at, v);
         }
@@ -247,31 +581,63 @@ fn clamp_u24(x: f64) -> u32 {
     x.round().clamp(0.0, f64::from(U24_MAX)) as u32
 }
 
-/// Temperature triple of the simulator calibration for `t_c` °C.
-pub fn encode_temperature(t_c: f64) -> [u32; 3] {
-    let [a, b, c] = SIM_CO1.map(f64::from);
-    // Solve a + bR + cR² = T for the positive root, in the form that stays exact as c → 0.
-    let disc = (b * b - 4.0 * c * (a - t_c)).max(0.0);
-    let r = 2.0 * (t_c - a) / (b + disc.sqrt());
-    let k = SIM_COUNTS_PER_OHM;
-    [
-        clamp_u24(r * k),
-        clamp_u24(f64::from(SIM_RF[0]) * k),
-        clamp_u24(f64::from(SIM_RF[1]) * k),
-    ]
+/// The simulator's air-temperature channel, as the decoder reads it back.
+pub fn sim_temperature() -> TemperatureCoefficients {
+    TemperatureCoefficients {
+        rf: SIM_RF.map(f64::from),
+        co: SIM_CO1.map(f64::from),
+        cal_t: SIM_CAL_T1.map(f64::from),
+    }
 }
 
-/// Humidity triple of the simulator calibration for `rh_pct` %.
-pub fn encode_humidity(rh_pct: f64) -> [u32; 3] {
+/// The simulator's humidity-sensor temperature channel.
+pub fn sim_humidity_temperature() -> TemperatureCoefficients {
+    TemperatureCoefficients {
+        cal_t: SIM_CAL_T2.map(f64::from),
+        ..sim_temperature()
+    }
+}
+
+/// Air-temperature triple of the simulator calibration for `t_c` °C.
+pub fn encode_temperature(t_c: f64) -> [u32; 3] {
+    sim_temperature().counts(t_c)
+}
+
+/// Humidity-sensor temperature triple for `tu_c` °C.
+pub fn encode_humidity_temperature(tu_c: f64) -> [u32; 3] {
+    sim_humidity_temperature().counts(tu_c)
+}
+
+/// Humidity triple of the simulator calibration: the counts at which the matrix method
+/// reads `rh_pct` given the air temperature `t_c`, the sensor's `tu_c` and the pressure
+/// `p_hpa` the decoder will use (measured, or the standard atmosphere's at the GPS altitude).
+pub fn encode_humidity(rh_pct: f64, t_c: f64, tu_c: f64, p_hpa: f64) -> [u32; 3] {
     let [f1, f2] = SIM_HUMIDITY_REF;
-    let f = f64::from(f1) + rh_pct.clamp(0.0, 100.0) / 100.0 * f64::from(f2 - f1);
+    let fh = sim_humidity().matrix_fraction(rh_pct.clamp(0.0, 100.0), t_c, tu_c, p_hpa);
+    let f = f64::from(f1) + fh * f64::from(f2 - f1);
     [clamp_u24(f), f1, f2]
 }
 
-/// Pressure triple of the simulator calibration for `p_hpa` hPa (saturates near 1 hPa).
-pub fn encode_pressure(p_hpa: f64) -> [u32; 3] {
+/// Pressure triple of the simulator calibration for `p_hpa` hPa with the pressure sensor at
+/// `sensor_c` °C (saturates near 1 hPa): Newton's method on the polynomial for a0.
+pub fn encode_pressure(p_hpa: f64, sensor_c: f64) -> [u32; 3] {
+    let coeff = sim_pressure_poly();
+    let target = p_hpa.max(1e-3);
+    let mut a0 = target;
+    for _ in 0..30 {
+        let f = pressure_polynomial(&coeff, a0, sensor_c) - target;
+        let h = 1e-6 * a0.max(1.0);
+        let slope = (pressure_polynomial(&coeff, a0 + h, sensor_c)
+            - pressure_polynomial(&coeff, a0 - h, sensor_c))
+            / (2.0 * h);
+        let step = f / slope;
+        a0 -= step;
+        if step.abs() < 1e-12 * a0.abs() {
+            break;
+        }
+    }
     let f1 = SIM_PRESSURE_F1;
-    let f = f64::from(f1) + 100.0 * f64::from(SIM_PRESSURE_SPAN) / p_hpa.max(1e-3);
+    let f = f64::from(f1) + coeff[24] * f64::from(SIM_PRESSURE_SPAN) / a0.max(1e-3);
     [clamp_u24(f), f1, f1 + SIM_PRESSURE_SPAN]
 }
 
@@ -395,15 +761,27 @@ impl CalibrationState {
         })
     }
 
-    fn resistance_temperature(&self, counts: [u32; 3], co: usize, cal_t: usize) -> f64 {
-        let [f, f1, f2] = counts.map(f64::from);
-        let rf1 = self.f32_at(offset::RF);
-        let rf2 = self.f32_at(offset::RF + 4);
-        let g = (f2 - f1) / (rf2 - rf1);
-        let rb = (f1 * rf2 - f2 * rf1) / (f2 - f1);
-        let r = (f / g - rb) * self.f32_at(cal_t);
-        let t = self.f32_at(co) + self.f32_at(co + 4) * r + self.f32_at(co + 8) * r * r;
-        (t + self.f32_at(cal_t + 4)) * (1.0 + self.f32_at(cal_t + 8))
+    fn f32s<const N: usize>(&self, at: usize) -> [f64; N] {
+        std::array::from_fn(|k| self.f32_at(at + 4 * k))
+    }
+
+    fn temperature_channel(&self, co: usize, cal_t: usize) -> TemperatureCoefficients {
+        TemperatureCoefficients {
+            rf: self.f32s(offset::RF),
+            co: self.f32s(co),
+            cal_t: self.f32s(cal_t),
+        }
+    }
+
+    /// The humidity coefficients as the array holds them.
+    pub fn humidity_coefficients(&self) -> HumidityCoefficients {
+        HumidityCoefficients {
+            cf: self.f32s(offset::CF),
+            cal_h: self.f32s(offset::CAL_H),
+            mtx_h: self.f32s(offset::MTX_H),
+            cor_hp: self.f32s(offset::COR_H),
+            cor_ht: self.f32s(offset::COR_HT),
+        }
     }
 
     /// Air temperature, °C, once fragments 3–6 have arrived.
@@ -411,8 +789,11 @@ impl CalibrationState {
         if !self.has_all(TEMPERATURE_FRAGMENTS) || m.temperature[2] == m.temperature[1] {
             return None;
         }
-        Some(self.resistance_temperature(m.temperature, offset::CO1, offset::CAL_T1))
-            .filter(|t| t.is_finite())
+        Some(
+            self.temperature_channel(offset::CO1, offset::CAL_T1)
+                .temperature_c(m.temperature),
+        )
+        .filter(|t| t.is_finite())
     }
 
     /// Humidity-sensor temperature, °C, once fragments 3–0x13 have arrived.
@@ -420,58 +801,48 @@ impl CalibrationState {
         if !self.has_all(&[3..=0x13]) || m.humidity_temperature[2] == m.humidity_temperature[1] {
             return None;
         }
-        Some(self.resistance_temperature(m.humidity_temperature, offset::CO2, offset::CAL_T2))
-            .filter(|t| t.is_finite())
+        Some(
+            self.temperature_channel(offset::CO2, offset::CAL_T2)
+                .temperature_c(m.humidity_temperature),
+        )
+        .filter(|t| t.is_finite())
     }
 
-    /// Relative humidity, %, clamped to 0..100, at ambient pressure `pressure_hpa` (measured,
-    /// or estimated from altitude for sondes without a pressure sensor). The capacitance is
-    /// corrected for pressure with corHp (3 factors b_i) and corHt (3 cubics L_i in the
-    /// normalised sensor temperature): Cp −= Σ L_i·(b_i·p/(1 + b_i·p) − b_i·Cp^i/(1 + b_i)),
-    /// p in units of 1000 hPa, which reproduces the real frames' humidity; the simulator sets
-    /// the b_i to zero so its humidity needs no pressure.
+    fn humidity_fraction(m: &MeasCounts) -> Option<f64> {
+        let [f, f1, f2] = m.humidity.map(f64::from);
+        (f2 != f1).then(|| (f - f1) / (f2 - f1))
+    }
+
+    /// Relative humidity, %, clamped to 0..100, by the matrix method (see
+    /// `HumidityCoefficients::matrix_rh`) at ambient pressure `pressure_hpa` (measured, or
+    /// estimated from altitude for sondes without a pressure sensor), once fragments 3–0x13
+    /// and 0x2A–0x2E have arrived. This is what the decoder JSON carries.
     pub fn humidity_pct(&self, m: &MeasCounts, pressure_hpa: f64) -> Option<f64> {
         if !self.has_all(HUMIDITY_FRAGMENTS) {
             return None;
         }
         let t = self.temperature_c(m)?;
         let tu = self.humidity_sensor_temperature_c(m)?;
-        let [f, f1, f2] = m.humidity.map(f64::from);
-        if f2 == f1 {
+        let rh = self.humidity_coefficients().matrix_rh(
+            Self::humidity_fraction(m)?,
+            t,
+            tu,
+            pressure_hpa,
+        );
+        rh.is_finite().then(|| rh.clamp(0.0, 100.0))
+    }
+
+    /// Relative humidity, %, clamped to 0..100, by the empirical method (see
+    /// `HumidityCoefficients::empirical_rh`), which needs only the temperature fragments and
+    /// fragment 7 (calH).
+    pub fn humidity_empirical_pct(&self, m: &MeasCounts) -> Option<f64> {
+        if !self.has(7) {
             return None;
         }
-        let cf1 = self.f32_at(offset::CF);
-        let cf2 = self.f32_at(offset::CF + 4);
-        let cap = cf1 + (cf2 - cf1) * (f - f1) / (f2 - f1);
-        let mut cp = (cap / self.f32_at(offset::CAL_H) - 1.0) * self.f32_at(offset::CAL_H + 4);
-        let tn = (tu - 20.0) / 180.0;
-        let p = pressure_hpa / 1000.0;
-        let mut correction = 0.0;
-        let mut cp_i = 1.0;
-        for i in 0..3 {
-            let mut l = 0.0;
-            let mut tn_j = 1.0;
-            for j in 0..4 {
-                l += self.f32_at(offset::COR_HT + 4 * (4 * i + j)) * tn_j;
-                tn_j *= tn;
-            }
-            let b = self.f32_at(offset::COR_H + 4 * i);
-            correction += l * (b * p / (1.0 + b * p) - b * cp_i / (1.0 + b));
-            cp_i *= cp;
-        }
-        cp -= correction;
-        let mut rh = 0.0;
-        let mut cp_j = 1.0;
-        for j in 0..7 {
-            let mut tn_k = 1.0;
-            for k in 0..6 {
-                rh += self.f32_at(offset::MTX_H + 4 * (6 * j + k)) * cp_j * tn_k;
-                tn_k *= tn;
-            }
-            cp_j *= cp;
-        }
-        rh *=
-            saturation_vapour_pressure_pa(tu + 273.15) / saturation_vapour_pressure_pa(t + 273.15);
+        let t = self.temperature_c(m)?;
+        let rh = self
+            .humidity_coefficients()
+            .empirical_rh(Self::humidity_fraction(m)?, t);
         rh.is_finite().then(|| rh.clamp(0.0, 100.0))
     }
 
@@ -497,18 +868,7 @@ impl CalibrationState {
         }
         let a0 = coeff[24] / ((f - f1) / (f2 - f1));
         let a1 = 0.01 * f64::from(m.pressure_sensor_temperature_centi_c);
-        let mut p = 0.0;
-        let mut a0_j = 1.0;
-        for j in 0..6 {
-            let mut a1_k = 1.0;
-            for k in 0..4 {
-                if 4 * j + k < 24 {
-                    p += coeff[4 * j + k] * a0_j * a1_k;
-                }
-                a1_k *= a1;
-            }
-            a0_j *= a0;
-        }
+        let p = pressure_polynomial(&coeff, a0, a1);
         p.is_finite().then_some(p)
     }
 }
@@ -549,6 +909,25 @@ mod tests {
         assert!(st.has_pressure_sensor());
     }
 
+    fn encode(t: f64, rh: f64, p: f64) -> MeasCounts {
+        let sensor_c = t + 20.0;
+        let mut m = MeasCounts {
+            temperature: encode_temperature(t),
+            humidity_temperature: encode_humidity_temperature(t + SIM_HUMIDITY_SENSOR_HEATING_C),
+            pressure: encode_pressure(p, sensor_c),
+            pressure_sensor_temperature_centi_c: (sensor_c * 100.0).round() as i16,
+            ..MeasCounts::default()
+        };
+        let st = sim_state();
+        let (td, tud, pd) = (
+            st.temperature_c(&m).unwrap(),
+            st.humidity_sensor_temperature_c(&m).unwrap(),
+            st.pressure_hpa(&m).unwrap(),
+        );
+        m.humidity = encode_humidity(rh, td, tud, pd);
+        MeasCounts::parse(&m.to_bytes()).unwrap()
+    }
+
     #[test]
     fn simulator_calibration_inverts_the_decoder_formulas() {
         let st = sim_state();
@@ -557,21 +936,85 @@ mod tests {
             (-56.5, 3.0, 120.0),
             (-80.0, 0.5, 5.0),
             (10.0, 99.0, 1100.0),
+            (-30.0, 70.0, 400.0),
         ] {
-            let m = MeasCounts {
-                temperature: encode_temperature(t),
-                humidity_temperature: encode_temperature(t),
-                humidity: encode_humidity(rh),
-                pressure: encode_pressure(p),
-                ..MeasCounts::default()
-            };
-            let m = MeasCounts::parse(&m.to_bytes()).unwrap();
+            let m = encode(t, rh, p);
             let td = st.temperature_c(&m).unwrap();
-            let rhd = st.humidity_pct(&m, p).unwrap();
+            let tud = st.humidity_sensor_temperature_c(&m).unwrap();
             let pd = st.pressure_hpa(&m).unwrap();
+            let rhd = st.humidity_pct(&m, pd).unwrap();
             assert!((td - t).abs() < 0.01, "T {t} → {td}");
+            assert!(
+                (tud - t - SIM_HUMIDITY_SENSOR_HEATING_C).abs() < 0.01,
+                "Tu {t} → {tud}"
+            );
             assert!((rhd - rh).abs() < 0.01, "RH {rh} → {rhd}");
             assert!((pd - p).abs() < 0.05, "p {p} → {pd}");
+        }
+    }
+
+    /// The fitted matrix makes the empirical method agree with the matrix method (which the
+    /// counts invert exactly) wherever a flight goes: the worst disagreement over air
+    /// temperatures −85..40 °C, humidities 0..100 % and the pressures of the standard
+    /// atmosphere at those temperatures, ±2 km, and of the stratosphere.
+    #[test]
+    fn both_humidity_methods_read_the_encoded_humidity() {
+        let st = sim_state();
+        let mut worst: (f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0);
+        let mut t: f64 = -85.0;
+        while t <= 40.0 {
+            let z = ((15.0 - t) / 0.0065).clamp(0.0, 11_000.0);
+            let mut ps = vec![
+                standard_pressure_hpa(z),
+                standard_pressure_hpa((z - 2000.0).max(0.0)),
+                standard_pressure_hpa(z + 2000.0),
+            ];
+            if t < -40.0 {
+                ps.extend([50.0, 20.0, 5.0]);
+            }
+            for p in ps {
+                for rh in [0.0, 2.0, 10.0, 30.0, 50.0, 70.0, 90.0, 100.0] {
+                    let m = encode(t, rh, p);
+                    let pd = st.pressure_hpa(&m).unwrap();
+                    let matrix = st.humidity_pct(&m, pd).unwrap();
+                    let empirical = st.humidity_empirical_pct(&m).unwrap();
+                    assert!(
+                        (matrix - rh).abs() < 0.05,
+                        "matrix at {t} °C, {p} hPa: {rh} → {matrix}"
+                    );
+                    let e = (empirical - rh).abs();
+                    if e > worst.0 {
+                        worst = (e, t, p, rh);
+                    }
+                }
+            }
+            t += 2.5;
+        }
+        println!(
+            "largest empirical-method error: {:.2} %RH at {} °C, {:.1} hPa, {} %RH",
+            worst.0, worst.1, worst.2, worst.3
+        );
+        assert!(worst.0 < 2.5, "{worst:?}");
+    }
+
+    /// Every fragment a real RS41 fills is filled: a real array leaves only 0x10, 0x11,
+    /// 0x14 and 0x1D empty, and the pressure polynomial's 0x26–0x29 without a sensor.
+    #[test]
+    fn every_fragment_a_real_sonde_fills_is_filled() {
+        for (variant, with_pressure) in [("RS41-SGP", true), ("RS41-SG", false)] {
+            let cal = CalibrationArray::simulator(&SondeIdentity {
+                serial: "S1234567".into(),
+                tx_frequency_mhz: 402.5,
+                firmware: 20214,
+                variant: variant.into(),
+                mainboard: "RSM421".into(),
+            });
+            for i in 0..FRAGMENTS {
+                let empty = cal.fragment(i).iter().all(|&b| b == 0);
+                let expect_empty = ZERO_FRAGMENTS.contains(&i)
+                    || (!with_pressure && PRESSURE_ONLY_FRAGMENTS.contains(&i));
+                assert_eq!(empty, expect_empty, "{variant}: fragment {i:#04x}");
+            }
         }
     }
 
@@ -579,10 +1022,7 @@ mod tests {
     fn no_ptu_before_the_fragments_arrive() {
         let full = sim_state();
         let mut st = CalibrationState::default();
-        let m = MeasCounts {
-            temperature: encode_temperature(0.0),
-            ..MeasCounts::default()
-        };
+        let m = encode(0.0, 50.0, 1000.0);
         for i in 0..=5 {
             st.insert(i, &full.bytes[16 * i..16 * i + 16]);
         }

@@ -291,8 +291,11 @@ pub fn round_to(x: f64, decimals: i32) -> f64 {
 pub struct Ptu {
     /// °C.
     pub temperature_c: Option<f64>,
-    /// %.
+    /// %, by the matrix method (what the JSON carries).
     pub humidity_pct: Option<f64>,
+    /// %, by the reference decoder's first, empirical method (from the air temperature and
+    /// calH alone).
+    pub humidity_empirical_pct: Option<f64>,
     /// hPa.
     pub pressure_hpa: Option<f64>,
 }
@@ -440,6 +443,7 @@ impl Rs41Decoder {
             out.ptu = Ptu {
                 temperature_c: cal.temperature_c(m),
                 humidity_pct: cal.humidity_pct(m, for_humidity),
+                humidity_empirical_pct: cal.humidity_empirical_pct(m),
                 pressure_hpa,
             };
         }

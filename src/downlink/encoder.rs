@@ -250,26 +250,8 @@ impl Rs41Encoder {
             truth.position_enu_m[2],
             &mut self.rng,
         );
-        let has_pressure = self.full_calibration.has_pressure_sensor();
+        // The reference-area (board) temperature inside the sonde's box.
         let board_c = reading.temperature_c + 20.0;
-        let meas = MeasCounts {
-            temperature: calibration::encode_temperature(reading.temperature_c),
-            humidity: calibration::encode_humidity(reading.humidity_pct),
-            humidity_temperature: calibration::encode_temperature(reading.temperature_c),
-            pressure: if has_pressure {
-                calibration::encode_pressure(reading.pressure_hpa)
-            } else {
-                [0; 3]
-            },
-            word_24: 0,
-            pressure_sensor_temperature_centi_c: if has_pressure {
-                (board_c * 100.0).round().clamp(-32768.0, 32767.0) as i16
-            } else {
-                0
-            },
-            word_28: 0,
-        };
-
         let subframe = usize::from(self.counter) % FRAGMENTS;
         let mut flags = 0u16;
         if truth.in_flight {
@@ -310,6 +292,38 @@ impl Rs41Encoder {
             pdop_x10: (pdop * 10.0).round().clamp(0.0, 255.0) as u8,
         };
 
+        let has_pressure = self.full_calibration.has_pressure_sensor();
+        let sensor_centi_c = (board_c * 100.0).round().clamp(-32768.0, 32767.0) as i16;
+        let mut meas = MeasCounts {
+            temperature: calibration::encode_temperature(reading.temperature_c),
+            humidity: [0; 3],
+            humidity_temperature: calibration::encode_humidity_temperature(
+                reading.temperature_c + calibration::SIM_HUMIDITY_SENSOR_HEATING_C,
+            ),
+            pressure: if has_pressure {
+                calibration::encode_pressure(reading.pressure_hpa, 0.01 * f64::from(sensor_centi_c))
+            } else {
+                [0; 3]
+            },
+            word_24: 0,
+            pressure_sensor_temperature_centi_c: if has_pressure { sensor_centi_c } else { 0 },
+            word_28: 0,
+        };
+        // The humidity counts are those the decoder's matrix method turns into the reading,
+        // from the temperatures and the pressure it will have: the decoded one, or without a
+        // sensor the standard atmosphere's at the GPS altitude the frame carries.
+        let cal = &self.full_calibration;
+        let pressure_for_humidity = cal
+            .pressure_hpa(&meas)
+            .unwrap_or_else(|| calibration::standard_pressure_hpa(gps_pos.geodetic().0.alt_m));
+        meas.humidity = calibration::encode_humidity(
+            reading.humidity_pct,
+            cal.temperature_c(&meas).unwrap_or(reading.temperature_c),
+            cal.humidity_sensor_temperature_c(&meas)
+                .unwrap_or(reading.temperature_c),
+            pressure_for_humidity,
+        );
+
         let kind = if self.params.extended_frames {
             FrameKind::Extended
         } else {
@@ -345,10 +359,6 @@ impl Rs41Encoder {
         reed_solomon::write_parity(&mut frame).expect("frame has a codeword length");
 
         let (geo, v) = gps_pos.geodetic();
-        let cal = &self.full_calibration;
-        let pressure_for_humidity = cal
-            .pressure_hpa(&meas)
-            .unwrap_or_else(|| calibration::standard_pressure_hpa(geo.alt_m));
         let telemetry = Telemetry {
             frame: self.counter,
             serial: self.params.serial.clone(),

@@ -387,6 +387,50 @@ fn twin_frames(overrides: &[&str], seconds: f64) -> Vec<sondetwin::twin::FrameSa
     frames
 }
 
+/// Latitude of the station 10 km north of the default launch site.
+const NORTH_10_KM_LAT: f64 = 60.8108 + 10_000.0 / 111_200.0;
+
+/// The whole default flight (ascent, burst, descent, landing) without the fluctuation
+/// models, heard by a station 10 km north of the launch with its antenna 10 m up: flown once,
+/// shared by the tests that need a whole flight.
+fn whole_flight() -> &'static (Vec<sondetwin::twin::FrameSample>, Vec<[f64; 2]>) {
+    static FLIGHT: std::sync::OnceLock<(Vec<sondetwin::twin::FrameSample>, Vec<[f64; 2]>)> =
+        std::sync::OnceLock::new();
+    FLIGHT.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut yaml = std::fs::read_to_string(default_config()).unwrap();
+        yaml.push_str(&format!(
+            "    link:\n      stations:\n\
+             \x20       - {{name: north, latitude_deg: {NORTH_10_KM_LAT}, longitude_deg: 23.498, \
+             altitude_m: 104.0, antenna_height_m: 10.0}}\n"
+        ));
+        let cfg = dir.path().join("north.yaml");
+        std::fs::write(&cfg, yaml).unwrap();
+        let overrides: Vec<String> = crate::interop_peers::WITHOUT_FLUCTUATIONS
+            .iter()
+            .filter(|s| **s != "--set")
+            .map(|s| s.to_string())
+            .collect();
+        let loaded = sondetwin::config::load(&cfg, &overrides).unwrap();
+        let mut twin = sondetwin::cli::simulate::build_twin(&loaded, now_unix_s()).unwrap();
+        let mut frames = Vec::new();
+        sondetwin::cli::simulate::fly(
+            &mut twin,
+            Some(20_000.0),
+            false,
+            &mut Vec::new().into_iter().peekable(),
+            |o| {
+                if let sondetwin::twin::Output::Frame(f) = o {
+                    frames.push((**f).clone());
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+        (frames, loaded.config.downlink.ptu.humidity_profile.clone())
+    })
+}
+
 #[test]
 fn the_payload_summary_has_the_stations_fields_and_formats() {
     use sondetwin::downlink::decoder::Rs41Decoder;
@@ -767,64 +811,46 @@ fn snr_against_distance_follows_the_path_loss_law() {
 
 #[test]
 fn a_station_10_km_from_launch_loses_the_descending_sonde_at_its_horizon() {
-    use sondetwin::downlink::decoder::Rs41Decoder;
-    use sondetwin::link::{GroundStation, Link, LinkParams, StationTally, horizon_height_m};
-    // The flight on this branch ends at burst, so the descent is synthetic: the ascent's
-    // frames from the twin, then the sonde falling from 30 km while drifting east at 30 m/s,
-    // which carries it beyond the horizon of a station 10 km north of the launch.
-    let frames = twin_frames(&[], 60.0);
-    let site = sondetwin::downlink::gps::Geodetic {
-        lat_deg: 60.8108,
-        lon_deg: 23.4980,
-        alt_m: 104.0,
-    };
-    let station = GroundStation {
-        name: "north".into(),
-        latitude_deg: site.lat_deg + 10_000.0 / 111_200.0,
-        longitude_deg: site.lon_deg,
-        altitude_m: site.alt_m,
-        antenna_height_m: 10.0,
-        ..GroundStation::default()
-    };
-    let params = LinkParams {
-        stations: vec![station.clone()],
-        ..LinkParams::default()
-    };
-    let mut link = Link::new(&params, site, 402.5e6, 1).unwrap();
-    let mut decoder = Rs41Decoder::new();
+    use sondetwin::link::{StationTally, horizon_height_m, radio_horizon_m};
+    // The whole default flight: the descent carries the sonde beyond the horizon of a
+    // station 10 km north of the launch, which loses it on the way down.
+    let (frames, _) = whole_flight();
     let mut tally = StationTally::default();
-    let template = frames[10].frame.bytes.clone();
-    let (mut lost_at, mut lost_east) = (None, 0.0);
-    // 30 km down to the ground at 10 m/s, from 150 km east of the launch moving east.
-    for k in 0..3000 {
-        let t = k as f64;
-        let (east, up) = (150_000.0 + 30.0 * t, 30_000.0 - 10.0 * t);
-        let got = link.receive(&template, [east, 0.0, up]).remove(0);
-        let decoded = match &got.reception {
-            sondetwin::link::Reception::Heard { on_air, .. } => {
-                decoder.decode_on_air(on_air).is_ok()
-            }
-            sondetwin::link::Reception::NotInView => false,
-        };
-        tally.count(t, &got, decoded);
-        if !decoded && lost_at.is_none() {
-            lost_at = Some(up);
-            lost_east = east;
+    let mut last_heard = None;
+    for f in frames {
+        let got = &f.link[0];
+        tally.count(f.t_s, got, got.decoded);
+        if got.decoded {
+            last_heard = Some(f);
         }
     }
-    let lost_alt = lost_at.expect("never lost");
+    let last = last_heard.expect("never heard");
+    let lost = frames
+        .iter()
+        .find(|f| f.t_s > last.t_s)
+        .expect("the station kept the sonde to the landing");
+    assert!(
+        lost.truth.descending,
+        "lost at {} s, before the burst",
+        lost.t_s
+    );
+    let got = &lost.link[0];
+    assert!(!got.budget.in_view, "lost in view: {got:?}");
     // The horizon formula at the ground distance from the station where it was lost.
-    let ground = (lost_east.powi(2) + 10_000f64.powi(2)).sqrt();
+    let [east, north, up] = lost.truth.position_enu_m;
+    let ground = (east.powi(2) + (north - 10_000.0).powi(2)).sqrt();
     let formula = horizon_height_m(ground, 10.0);
-    let err = (lost_alt - formula).abs() / formula;
+    let err = (up - formula).abs() / formula;
     assert!(
         err < 0.2,
-        "lost at {lost_alt:.0} m, horizon formula {formula:.0} m"
+        "lost at {up:.0} m, horizon formula {formula:.0} m"
     );
+    assert!((got.budget.horizon_m - radio_horizon_m(10.0, up)).abs() < 0.01 * got.budget.horizon_m);
     println!(
-        "station 10 km from launch: lost the descending sonde at {lost_alt:.0} m, {:.0} km away; \
-         4/3-Earth horizon formula {formula:.0} m ({:.1} % off); frames: {} clean, {} repaired, \
-         {} undecodable, {} below the horizon",
+        "station 10 km from launch: lost the descending sonde at t = {:.0} s, {up:.0} m, {:.0} km \
+         away; 4/3-Earth horizon formula {formula:.0} m ({:.1} % off); frames: {} clean, {} \
+         repaired, {} undecodable, {} below the horizon",
+        lost.t_s,
         ground / 1e3,
         err * 100.0,
         tally.clean,
@@ -882,15 +908,7 @@ fn both_humidity_methods_read_the_simulated_humidity_over_a_whole_flight() {
     use sondetwin::downlink::calibration::{FRAGMENTS, ZERO_FRAGMENTS};
     use sondetwin::downlink::decoder::Rs41Decoder;
     use sondetwin::downlink::ptu::profile_humidity_pct;
-    let overrides: Vec<&str> = crate::interop_peers::WITHOUT_FLUCTUATIONS
-        .iter()
-        .copied()
-        .filter(|s| *s != "--set")
-        .collect();
-    let owned: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let loaded = sondetwin::config::load(&default_config(), &owned).unwrap();
-    let profile = loaded.config.downlink.ptu.humidity_profile.clone();
-    let frames = twin_frames(&overrides, 20_000.0);
+    let (frames, profile) = whole_flight();
     assert!(
         frames.iter().any(|f| f.truth.descending),
         "the flight has no descent"
@@ -899,7 +917,7 @@ fn both_humidity_methods_read_the_simulated_humidity_over_a_whole_flight() {
     let mut fragments = [false; FRAGMENTS];
     let (mut n, mut worst_matrix, mut worst_empirical) = (0usize, (0.0f64, 0.0), (0.0f64, 0.0));
     let (mut sum_matrix, mut sum_empirical) = (0.0, 0.0);
-    for f in &frames {
+    for f in frames {
         let d = dec.decode(&f.frame.bytes).unwrap();
         if let Some(s) = &d.status {
             if s.fragment.iter().any(|&b| b != 0) {
@@ -910,7 +928,7 @@ fn both_humidity_methods_read_the_simulated_humidity_over_a_whole_flight() {
         else {
             continue;
         };
-        let truth = profile_humidity_pct(&profile, f.truth.position_enu_m[2]);
+        let truth = profile_humidity_pct(profile, f.truth.position_enu_m[2]);
         let z = f.truth.position_enu_m[2];
         let (em, ee) = ((matrix - truth).abs(), (empirical - truth).abs());
         if em > worst_matrix.0 {
@@ -1059,4 +1077,86 @@ fn weak_frames_arrive_damaged_then_reed_solomon_gives_up_as_snr_falls() {
     assert_eq!(*decoded_at.last().unwrap(), 0, "nothing at 3 dB");
     assert!(decoded_at.windows(2).all(|w| w[1] <= w[0] + 2), "{rows:?}");
     println!("{}", rows.join("\n"));
+}
+
+/// The state and telemetry topics carry each station's link figures, and `inspect` reports
+/// when each station lost the sonde and why: a station at the launch with a deaf receiver
+/// (noise figure 62 dB) loses it as it climbs away, one 400 km north never has it in view.
+#[test]
+fn the_topics_carry_the_link_and_inspect_reports_each_stations_loss() {
+    use sondetwin::msg::{FlightState, StationLink, Telemetry};
+    use sondetwin::node::topics::Topic;
+    let dir = tempfile::tempdir().unwrap();
+    let mut yaml = std::fs::read_to_string(default_config()).unwrap();
+    yaml.push_str(
+        "    link:\n      stations:\n\
+         \x20       - {name: deaf, latitude_deg: 60.8108, longitude_deg: 23.498, altitude_m: 104.0, \
+         noise_figure_db: 62.0}\n\
+         \x20       - {name: far, latitude_deg: 64.41, longitude_deg: 23.498, altitude_m: 100.0}\n",
+    );
+    let cfg = dir.path().join("stations.yaml");
+    std::fs::write(&cfg, yaml).unwrap();
+    let rec = dir.path().join("stations.mcap");
+    let mut args = vec![
+        "simulate",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "300",
+        "--out",
+        rec.to_str().unwrap(),
+    ];
+    args.extend(crate::interop_peers::WITHOUT_FLUCTUATIONS);
+    let o = sondetwin(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let recording = sondetwin::record::reader::Recording::open(&rec).unwrap();
+    let (telemetry, _) = recording.decoded::<Telemetry>(Topic::Telemetry);
+    let (states, _) = recording.decoded::<FlightState>(Topic::State);
+    assert_eq!(telemetry.len(), 301);
+    assert!(states.len() > 2000);
+    for (_, s) in &states {
+        let names: Vec<&str> = s.link.iter().map(|l| l.station.as_str()).collect();
+        assert_eq!(names, ["deaf", "far"]);
+        assert!(
+            s.link
+                .iter()
+                .all(|l| l.reception == StationLink::RECEPTION_NONE)
+        );
+    }
+    for (_, t) in &telemetry {
+        let [deaf, far] = &t.link[..] else {
+            panic!("{:?}", t.link)
+        };
+        assert!(deaf.in_view && !far.in_view);
+        assert_eq!(far.reception, StationLink::RECEPTION_NOT_IN_VIEW);
+        assert!((deaf.snr_db - (deaf.received_power_dbm - deaf.noise_dbm)).abs() < 1e-9);
+        assert_ne!(deaf.reception, StationLink::RECEPTION_NONE);
+    }
+
+    let out = sondetwin(&["inspect", rec.to_str().unwrap(), "--json"]);
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (deaf, far) = (&v["stations"][0], &v["stations"][1]);
+    assert_eq!(deaf["station"], "deaf");
+    assert_eq!(deaf["lost_because"], "too weak", "{deaf}");
+    let lost_at = deaf["lost_at_s"].as_f64().unwrap();
+    assert!((60.0..300.0).contains(&lost_at), "{deaf}");
+    assert!(deaf["repaired"].as_u64().unwrap() > 0, "{deaf}");
+    let counted = ["clean", "repaired", "undecodable", "not_in_view"]
+        .iter()
+        .map(|k| deaf[*k].as_u64().unwrap())
+        .sum::<u64>();
+    assert_eq!(counted, 301);
+    assert_eq!(far["not_in_view"], 301);
+    assert_eq!(far["lost_at_s"], 0.0);
+    assert_eq!(far["lost_because"], "below the horizon");
+    let text = sondetwin(&["inspect", rec.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&text.stdout);
+    let lines: Vec<&str> = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with("station "))
+        .collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    assert!(lines[0].contains("lost the sonde at") && lines[0].contains("(too weak)"));
+    assert!(lines[1].contains("301 frames lost of 301 (301 below the horizon"));
+    println!("{}", lines.join("\n"));
 }

@@ -173,6 +173,19 @@ pub fn telemetry(frame: u32) -> Telemetry {
         satellites: 9,
         frame_peak_acceleration_mps2: 12.75,
         acceleration_limit_exceeded: frame % 2 == 1,
+        link: vec![sondetwin::msg::StationLink {
+            station: "home".into(),
+            distance_m: 10_000.0 + f64::from(frame),
+            elevation_deg: 5.5,
+            horizon_m: 180_000.0,
+            in_view: true,
+            path_loss_db: 104.5,
+            received_power_dbm: -86.75,
+            noise_dbm: -128.0,
+            snr_db: 41.25,
+            reception: sondetwin::msg::StationLink::RECEPTION_REPAIRED,
+            byte_errors: frame % 7,
+        }],
     }
 }
 

@@ -4,9 +4,9 @@
 use serde_reflection::{ContainerFormat, Format, Registry as Traced, Tracer, TracerConfig};
 use sondetwin::msg::definition::{Arity, BaseType, Primitive};
 use sondetwin::msg::{
-    FlightEvent, FlightState, FrameFlag, FrameTruth, Registry, RosMessage, Rs41Frame, Telemetry,
-    WindField, builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs, tf2_msgs,
-    visualization_msgs,
+    FlightEvent, FlightState, FrameFlag, FrameTruth, Registry, RosMessage, Rs41Frame, StationLink,
+    Telemetry, WindField, builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs,
+    tf2_msgs, visualization_msgs,
 };
 
 /// RIHS01 values published for ROS 2 Jazzy (from `shared/reference/ros2-zenoh-mcap.md`).
@@ -280,6 +280,7 @@ macro_rules! all_messages {
             ),
             (FrameTruth::TYPE_NAME, $f::<FrameTruth>()),
             (FrameFlag::TYPE_NAME, $f::<FrameFlag>()),
+            (StationLink::TYPE_NAME, $f::<StationLink>()),
         ]
     };
 }
@@ -370,6 +371,28 @@ fn cdr_round_trips_every_project_message() {
         satellites: 11,
         frame_peak_acceleration_mps2: 14.5,
         acceleration_limit_exceeded: true,
+        link: vec![
+            StationLink {
+                station: "near".into(),
+                distance_m: 9876.5,
+                elevation_deg: 12.25,
+                horizon_m: 210_000.0,
+                in_view: true,
+                path_loss_db: 104.5,
+                received_power_dbm: -86.5,
+                noise_dbm: -128.0,
+                snr_db: 41.5,
+                reception: StationLink::RECEPTION_REPAIRED,
+                byte_errors: 3,
+            },
+            StationLink {
+                station: "far".into(),
+                in_view: false,
+                snr_db: f64::NEG_INFINITY,
+                reception: StationLink::RECEPTION_NOT_IN_VIEW,
+                ..StationLink::default()
+            },
+        ],
     });
     round_trip(Rs41Frame {
         header: header(1.0),
@@ -411,6 +434,14 @@ fn cdr_round_trips_every_project_message() {
         balloon_diameter_m: 1.6,
         air_density_kgpm3: 1.2,
         wind_at_ball_mps: v(5.0),
+        link: vec![StationLink {
+            station: "home".into(),
+            distance_m: 1500.0,
+            in_view: true,
+            snr_db: 60.0,
+            reception: StationLink::RECEPTION_NONE,
+            ..StationLink::default()
+        }],
     });
     round_trip(FlightEvent {
         header: header(99.0),

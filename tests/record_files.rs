@@ -88,6 +88,7 @@ fn state(t_s: f64) -> StateSample {
         balloon_diameter_m: 2.0 + 0.01 * t_s,
         air_density_kgpm3: 1.2,
         wind_at_ball_mps: [0.5, 0.2, 0.0],
+        link: Vec::new(),
     }
 }
 
@@ -131,6 +132,7 @@ pub fn outputs(frames: usize) -> Vec<Output> {
                 frame,
                 truth,
                 accel_truth: Default::default(),
+                link: Vec::new(),
             })));
         }
         if k == 6 {

@@ -111,6 +111,7 @@ pub fn build_twin(loaded: &Loaded, now_unix_s: f64) -> anyhow::Result<Twin> {
         },
         launch_utc_ns: (launch_s * 1e9).round() as i64,
         seed: c.seed,
+        link: c.link.clone(),
     };
     Ok(Twin::new(setup)?)
 }

@@ -99,6 +99,7 @@ pub fn fly(path: &Path, dt_s: f64) -> Result<FlownScenario, ScenarioError> {
         },
         launch_utc_ns: (launch_s * 1e9).round() as i64,
         seed: c.seed,
+        link: c.link.clone(),
     })
     .map_err(twin_err)?;
     let mut decoder = Rs41Decoder::new();

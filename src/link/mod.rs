@@ -8,6 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::downlink::decoder::Rs41Decoder;
 use crate::downlink::gps::{Geodetic, geodetic_to_ecef};
 
 /// Speed of light, m/s.
@@ -276,6 +277,8 @@ pub enum Reception {
 pub struct Receiver {
     station: GroundStation,
     rng: ChaCha8Rng,
+    /// The station's own decoder, which tells whether what it heard decodes.
+    decoder: Rs41Decoder,
 }
 
 impl Receiver {
@@ -286,6 +289,7 @@ impl Receiver {
         Receiver {
             station,
             rng: ChaCha8Rng::seed_from_u64(seed ^ tweak),
+            decoder: Rs41Decoder::new(),
         }
     }
 
@@ -355,10 +359,23 @@ mod tests {
 /// One frame as one station got it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StationFrame {
+    /// The station's name.
+    pub station: String,
     /// The link figures.
     pub budget: LinkBudget,
     /// What the receiver heard.
     pub reception: Reception,
+    /// Whether the station's decoder decoded it (Reed–Solomon repaired any byte errors).
+    pub decoded: bool,
+}
+
+/// One station's link figures at one instant (a state sample: no frame on the air).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StationBudget {
+    /// The station's name.
+    pub station: String,
+    /// The link figures.
+    pub budget: LinkBudget,
 }
 
 /// Every configured station's receiver for one sonde.
@@ -402,7 +419,28 @@ impl Link {
             .map(|r| {
                 let budget = r.station.budget(sonde, self.eirp_dbm, self.frequency_hz);
                 let reception = r.receive(&on_air, &budget);
-                StationFrame { budget, reception }
+                let decoded = match &reception {
+                    Reception::Heard { on_air, .. } => r.decoder.decode_on_air(on_air).is_ok(),
+                    Reception::NotInView => false,
+                };
+                StationFrame {
+                    station: r.station.name.clone(),
+                    budget,
+                    reception,
+                    decoded,
+                }
+            })
+            .collect()
+    }
+
+    /// Every station's link figures with the sonde at `position_enu_m`, in config order.
+    pub fn budgets(&self, position_enu_m: [f64; 3]) -> Vec<StationBudget> {
+        let sonde = crate::downlink::gps::local_to_geodetic(self.site, position_enu_m);
+        self.receivers
+            .iter()
+            .map(|r| StationBudget {
+                station: r.station.name.clone(),
+                budget: r.station.budget(sonde, self.eirp_dbm, self.frequency_hz),
             })
             .collect()
     }

@@ -10,7 +10,7 @@ pub mod standard;
 
 pub use cdr::CdrError;
 pub use radiosonde::{
-    FlightEvent, FlightState, FrameFlag, FrameTruth, Rs41Frame, Telemetry, WindField,
+    FlightEvent, FlightState, FrameFlag, FrameTruth, Rs41Frame, StationLink, Telemetry, WindField,
     WindFieldError,
 };
 pub use registry::Registry;

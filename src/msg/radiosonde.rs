@@ -28,6 +28,31 @@ pub struct Telemetry {
     pub satellites: u8,
     pub frame_peak_acceleration_mps2: f64,
     pub acceleration_limit_exceeded: bool,
+    pub link: Vec<StationLink>,
+}
+
+/// `radiosonde_msgs/msg/StationLink`: one ground station's link to the sonde.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StationLink {
+    pub station: String,
+    pub distance_m: f64,
+    pub elevation_deg: f64,
+    pub horizon_m: f64,
+    pub in_view: bool,
+    pub path_loss_db: f64,
+    pub received_power_dbm: f64,
+    pub noise_dbm: f64,
+    pub snr_db: f64,
+    pub reception: u8,
+    pub byte_errors: u32,
+}
+
+impl StationLink {
+    pub const RECEPTION_NONE: u8 = 0;
+    pub const RECEPTION_NOT_IN_VIEW: u8 = 1;
+    pub const RECEPTION_CLEAN: u8 = 2;
+    pub const RECEPTION_REPAIRED: u8 = 3;
+    pub const RECEPTION_LOST: u8 = 4;
 }
 
 /// `radiosonde_msgs/msg/Rs41Frame`: the downlink frame bytes.
@@ -56,6 +81,7 @@ pub struct FlightState {
     pub balloon_diameter_m: f64,
     pub air_density_kgpm3: f64,
     pub wind_at_ball_mps: Vector3,
+    pub link: Vec<StationLink>,
 }
 
 /// `radiosonde_msgs/msg/FlightEvent`.
@@ -294,6 +320,7 @@ ros_message!(FlightEvent, "radiosonde_msgs/msg/FlightEvent");
 ros_message!(WindField, "radiosonde_msgs/msg/WindField");
 ros_message!(FrameTruth, "radiosonde_msgs/msg/FrameTruth");
 ros_message!(FrameFlag, "radiosonde_msgs/msg/FrameFlag");
+ros_message!(StationLink, "radiosonde_msgs/msg/StationLink");
 
 #[cfg(test)]
 mod tests {

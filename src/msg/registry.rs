@@ -49,6 +49,7 @@ pub const MSG_FILES: &[(&str, &str)] = &[
     msg_file!("visualization_msgs", "MeshFile"),
     msg_file!("visualization_msgs", "Marker"),
     msg_file!("visualization_msgs", "MarkerArray"),
+    msg_file!("radiosonde_msgs", "StationLink"),
     msg_file!("radiosonde_msgs", "Telemetry"),
     msg_file!("radiosonde_msgs", "Rs41Frame"),
     msg_file!("radiosonde_msgs", "FlightState"),

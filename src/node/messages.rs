@@ -3,6 +3,7 @@
 //! Every stamp is *simulation* time as UTC: the launch time plus the simulated seconds, so
 //! `/clock`, header stamps and MCAP log times share one timebase in every pacing mode.
 
+use crate::link::{LinkBudget, Reception, StationFrame};
 use crate::msg::builtin_interfaces::Time;
 use crate::msg::geometry_msgs::{Point, Pose, Quaternion, Vector3};
 use crate::msg::rosgraph_msgs::Clock;
@@ -10,7 +11,7 @@ use crate::msg::sensor_msgs::{
     FluidPressure, Imu, NavSatFix, NavSatStatus, RelativeHumidity, Temperature,
 };
 use crate::msg::std_msgs::Header;
-use crate::msg::{FlightEvent, FlightState, FrameTruth, Rs41Frame, Telemetry};
+use crate::msg::{FlightEvent, FlightState, FrameTruth, Rs41Frame, StationLink, Telemetry};
 use crate::twin::{BodySample, Event, FrameSample, StateSample};
 
 /// The frame id of everything expressed in the launch frame (x east, y north, z up).
@@ -85,7 +86,44 @@ pub fn flight_state(s: &StateSample, stamp: Time) -> FlightState {
         balloon_diameter_m: s.balloon_diameter_m,
         air_density_kgpm3: s.air_density_kgpm3,
         wind_at_ball_mps: v3(s.wind_at_ball_mps),
+        link: s
+            .link
+            .iter()
+            .map(|b| station_link(&b.station, &b.budget, StationLink::RECEPTION_NONE, 0))
+            .collect(),
     }
+}
+
+/// One station's `StationLink`.
+fn station_link(station: &str, b: &LinkBudget, reception: u8, byte_errors: usize) -> StationLink {
+    StationLink {
+        station: station.to_owned(),
+        distance_m: b.distance_m,
+        elevation_deg: b.elevation_deg,
+        horizon_m: b.horizon_m,
+        in_view: b.in_view,
+        path_loss_db: b.path_loss_db,
+        received_power_dbm: b.received_dbm,
+        noise_dbm: b.noise_dbm,
+        snr_db: b.snr_db,
+        reception,
+        byte_errors: u32::try_from(byte_errors).unwrap_or(u32::MAX),
+    }
+}
+
+/// A frame's `StationLink`: its figures and what the station's receiver made of it.
+fn frame_station_link(f: &StationFrame) -> StationLink {
+    let (reception, errors) = match (&f.reception, f.decoded) {
+        (Reception::NotInView, _) => (StationLink::RECEPTION_NOT_IN_VIEW, 0),
+        (Reception::Heard { byte_errors: 0, .. }, true) => (StationLink::RECEPTION_CLEAN, 0),
+        (Reception::Heard { byte_errors, .. }, true) => {
+            (StationLink::RECEPTION_REPAIRED, *byte_errors)
+        }
+        (Reception::Heard { byte_errors, .. }, false) => {
+            (StationLink::RECEPTION_LOST, *byte_errors)
+        }
+    };
+    station_link(&f.station, &f.budget, reception, errors)
 }
 
 /// `imu` after REP-145: in the radio's body frame ([`RADIO_FRAME`]), with the body's
@@ -141,6 +179,7 @@ pub fn telemetry(f: &FrameSample, stamp: Time) -> Telemetry {
         satellites: t.satellites,
         frame_peak_acceleration_mps2: t.peak_accel_mps2.unwrap_or(f64::NAN),
         acceleration_limit_exceeded: t.accel_limit_exceeded.unwrap_or(false),
+        link: f.link.iter().map(frame_station_link).collect(),
     }
 }
 
@@ -344,6 +383,7 @@ mod tests {
                 xdata: None,
             },
             accel_truth: Default::default(),
+            link: Vec::new(),
         };
         let s = stamp(0, 7.0);
         assert_eq!(humidity(&f, s).relative_humidity, 0.55);

@@ -257,7 +257,6 @@ pub async fn run_on(
         (crate::downlink::params::FrameTime::Simulation, _) => {}
     }
     let launch_ns = twin.setup().launch_utc_ns;
-    let site = twin.setup().site;
     let counters = Arc::new(Counters::default());
     let (out_tx, mut out_rx) = mpsc::channel::<(Option<Instant>, Vec<Item>)>(OUTPUT_QUEUE_DEPTH);
     let flight_thread = {
@@ -306,15 +305,15 @@ pub async fn run_on(
         frames: 0,
     };
     let mut decoder = Rs41Decoder::new().with_frequency_khz(tuned_khz);
-    let mut link = crate::link::Link::new(
-        &loaded.config.link,
-        site,
-        loaded.config.downlink.tx_frequency_mhz * 1e6,
-        loaded.config.seed,
-    );
-    let stations = link.as_ref().map_or(0, |l| l.stations().count());
-    let mut tallies = vec![crate::link::StationTally::default(); stations];
-    let mut station_decoders = vec![Rs41Decoder::new(); stations];
+    // The twin computes the link; the node tallies each station's frames for the report.
+    let station_names: Vec<String> = loaded
+        .config
+        .link
+        .stations
+        .iter()
+        .map(|s| s.name.clone())
+        .collect();
+    let mut tallies = vec![crate::link::StationTally::default(); station_names.len()];
     let mut lateness = super::lateness::LatenessHistogram::default();
     let mut drops = DropReport::default();
     let mut status = super::status::Status::default();
@@ -330,22 +329,12 @@ pub async fn run_on(
                     if let Output::Frame(f) = &o {
                         sink.frames += 1;
                         // With ground stations the feeds carry what the first one heard.
-                        let heard = match link.as_mut() {
+                        let heard = match f.link.first() {
                             None => Some(f.frame.bytes.clone()),
-                            Some(l) => {
-                                let got = l.receive(&f.frame.bytes, f.truth.position_enu_m);
-                                for ((g, tally), dec) in
-                                    got.iter().zip(&mut tallies).zip(&mut station_decoders)
-                                {
-                                    let ok = match &g.reception {
-                                        crate::link::Reception::Heard { on_air, .. } => {
-                                            dec.decode_on_air(on_air).is_ok()
-                                        }
-                                        crate::link::Reception::NotInView => false,
-                                    };
-                                    tally.count(f.t_s, g, ok);
+                            Some(first) => {
+                                for (g, tally) in f.link.iter().zip(&mut tallies) {
+                                    tally.count(f.t_s, g, g.decoded);
                                 }
-                                let first = &got[0];
                                 feeds.set_snr_db(
                                     Some(first.budget.snr_db).filter(|s| s.is_finite()),
                                 );
@@ -394,21 +383,19 @@ pub async fn run_on(
     }
     drops.check(&mut sink, &counters, launch_ns, true);
     reporter.finish();
-    if let Some(l) = &link {
-        for (st, t) in l.stations().zip(&tallies) {
-            tracing::info!(
-                "station {}: {} frames clean, {} repaired, {} lost ({} undecodable, {} below the horizon){}",
-                st.name,
-                t.clean,
-                t.repaired,
-                t.lost(),
-                t.undecodable,
-                t.not_in_view,
-                t.lost_since_t_s
-                    .map(|t| format!("; lost the sonde at t = {t:.0} s"))
-                    .unwrap_or_default()
-            );
-        }
+    for (name, t) in station_names.iter().zip(&tallies) {
+        tracing::info!(
+            "station {}: {} frames clean, {} repaired, {} lost ({} undecodable, {} below the horizon){}",
+            name,
+            t.clean,
+            t.repaired,
+            t.lost(),
+            t.undecodable,
+            t.not_in_view,
+            t.lost_since_t_s
+                .map(|t| format!("; lost the sonde at t = {t:.0} s"))
+                .unwrap_or_default()
+        );
     }
     let (frames, failures) = (sink.frames, sink.failures);
     drop(sink);

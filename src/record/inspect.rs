@@ -52,6 +52,37 @@ pub struct Peak {
     pub source: &'static str,
 }
 
+/// What one ground station made of the recorded frames (from the telemetry's `link`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct StationLoss {
+    /// The station's name.
+    pub station: String,
+    /// Frames heard without a byte error.
+    pub clean: u64,
+    /// Frames heard with byte errors that Reed–Solomon repaired.
+    pub repaired: u64,
+    /// Frames heard but too damaged to decode.
+    pub undecodable: u64,
+    /// Frames sent while the sonde was below the station's radio horizon.
+    pub not_in_view: u64,
+    /// The last frame the station decoded, s after launch.
+    pub last_decoded_s: Option<f64>,
+    /// When the station lost the sonde for good: the first frame it missed after its last
+    /// decoded one, s after launch (none if it kept it to the end).
+    pub lost_at_s: Option<f64>,
+    /// The sonde's altitude (GPS, as the frame carries it) at that moment, m.
+    pub lost_at_altitude_m: Option<f64>,
+    /// Why: `below the horizon` or `too weak` (the reception of that first missed frame).
+    pub lost_because: Option<&'static str>,
+}
+
+impl StationLoss {
+    /// Frames the station did not decode.
+    pub fn lost(&self) -> u64 {
+        self.undecodable + self.not_in_view
+    }
+}
+
 /// The summary of a recording.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Inspection {
@@ -93,6 +124,63 @@ pub struct Inspection {
     pub exceedances: Vec<Exceedance>,
     /// Telemetry frames that carry the acceleration-limit flag.
     pub flagged_frames: u64,
+    /// Each ground station's reception (`link.stations`), in config order.
+    pub stations: Vec<StationLoss>,
+}
+
+/// Tallies each station's reception over the telemetry, in time order.
+fn station_losses(telemetry: &[(u64, Telemetry)], rel: impl Fn(u64) -> f64) -> Vec<StationLoss> {
+    use crate::msg::StationLink;
+    let mut out: Vec<StationLoss> = Vec::new();
+    for (t, tm) in telemetry {
+        for l in &tm.link {
+            let i = match out.iter().position(|s| s.station == l.station) {
+                Some(i) => i,
+                None => {
+                    out.push(StationLoss {
+                        station: l.station.clone(),
+                        ..StationLoss::default()
+                    });
+                    out.len() - 1
+                }
+            };
+            let s = &mut out[i];
+            let decoded = match l.reception {
+                StationLink::RECEPTION_CLEAN => {
+                    s.clean += 1;
+                    true
+                }
+                StationLink::RECEPTION_REPAIRED => {
+                    s.repaired += 1;
+                    true
+                }
+                StationLink::RECEPTION_LOST => {
+                    s.undecodable += 1;
+                    false
+                }
+                StationLink::RECEPTION_NOT_IN_VIEW => {
+                    s.not_in_view += 1;
+                    false
+                }
+                _ => continue,
+            };
+            if decoded {
+                s.last_decoded_s = Some(rel(*t));
+                s.lost_at_s = None;
+                s.lost_at_altitude_m = None;
+                s.lost_because = None;
+            } else if s.lost_at_s.is_none() {
+                s.lost_at_s = Some(rel(*t));
+                s.lost_at_altitude_m = Some(tm.altitude_m);
+                s.lost_because = Some(if l.reception == StationLink::RECEPTION_NOT_IN_VIEW {
+                    "below the horizon"
+                } else {
+                    "too weak"
+                });
+            }
+        }
+    }
+    out
 }
 
 fn event_name(kind: u8) -> &'static str {
@@ -296,6 +384,7 @@ pub fn inspect(rec: &Recording) -> Inspection {
         acceleration_limit_mps2: limit,
         exceedances,
         flagged_frames,
+        stations: station_losses(&telemetry, rel),
     }
 }
 
@@ -384,6 +473,24 @@ impl std::fmt::Display for Inspection {
                 x.end_s.map_or("end".into(), |e| format!("{e:.2} s")),
                 x.peak_mps2
                     .map_or("unknown".into(), |p| format!("{p:.2} m/s²"))
+            )?;
+        }
+        for s in &self.stations {
+            let lost = match (s.lost_at_s, s.lost_at_altitude_m, s.lost_because) {
+                (Some(t), Some(z), Some(why)) => {
+                    format!("; lost the sonde at {t:.0} s, {z:.0} m ({why})")
+                }
+                _ => "; kept the sonde to the end".to_owned(),
+            };
+            writeln!(
+                f,
+                "  station {}: {} frames lost of {} ({} below the horizon, {} too weak), {} repaired{lost}",
+                s.station,
+                s.lost(),
+                s.lost() + s.clean + s.repaired,
+                s.not_in_view,
+                s.undecodable,
+                s.repaired
             )?;
         }
         Ok(())

@@ -63,6 +63,8 @@ pub struct TwinSetup {
     pub launch_utc_ns: i64,
     /// The one seed of the run.
     pub seed: u64,
+    /// The ground stations that listen (`link`; none by default).
+    pub link: crate::link::LinkParams,
 }
 
 /// Why the twin cannot go on.
@@ -80,6 +82,9 @@ pub enum TwinError {
     /// The acceleration flag failed.
     #[error("acceleration flag: {0}")]
     AccelFlag(#[from] AccelFlagError),
+    /// The link configuration is invalid.
+    #[error("{0}")]
+    Link(#[from] crate::link::LinkError),
     /// The transmission time after landing is negative or not finite.
     #[error("downlink.after_landing_s = {value}: must be finite and >= 0")]
     AfterLanding {
@@ -144,6 +149,8 @@ pub struct Twin {
     /// Origin (UTC ns) and seconds per simulated second of the frames' clock, when it is not
     /// launch time plus simulation time.
     frame_clock: Option<(i64, f64)>,
+    /// The radio link to the configured ground stations, if any.
+    link: Option<crate::link::Link>,
 }
 
 impl Twin {
@@ -181,7 +188,15 @@ impl Twin {
             flag_config.frame_epoch_s,
             TruthLimits::from_config(&flag_config),
         );
+        setup.link.validate()?;
+        let link = crate::link::Link::new(
+            &setup.link,
+            setup.site,
+            setup.downlink.tx_frequency_mhz * 1e6,
+            setup.seed,
+        );
         Ok(Self {
+            link,
             flight,
             encoder,
             flagger,
@@ -247,7 +262,15 @@ impl Twin {
 
     /// The ground truth now.
     pub fn state_now(&self) -> StateSample {
-        state_sample(&self.flight.snapshot(), &self.flight)
+        self.with_link(state_sample(&self.flight.snapshot(), &self.flight))
+    }
+
+    /// The state sample with the stations' link figures at the radio's position.
+    fn with_link(&self, mut s: StateSample) -> StateSample {
+        if let Some(l) = &self.link {
+            s.link = l.budgets(s.radio.position_m);
+        }
+        s
     }
 
     /// Applies a wind field from the current simulation time on. Altitudes of the field are
@@ -425,10 +448,8 @@ impl Twin {
                 self.emit_frame(tf, out)?;
             } else {
                 let snapshot = self.flight.snapshot_at(ts);
-                out.push(Output::State(Box::new(state_sample(
-                    &snapshot,
-                    &self.flight,
-                ))));
+                let sample = self.with_link(state_sample(&snapshot, &self.flight));
+                out.push(Output::State(Box::new(sample)));
                 self.state_index += 1;
             }
         }
@@ -509,11 +530,17 @@ impl Twin {
         let mut frame = self.encoder.encode(&truth)?;
         frame.telemetry.peak_accel_mps2 = Some(peak);
         frame.telemetry.accel_limit_exceeded = Some(exceeded);
+        let link = self
+            .link
+            .as_mut()
+            .map(|l| l.receive(&frame.bytes, p))
+            .unwrap_or_default();
         out.push(Output::Frame(Box::new(FrameSample {
             t_s: t,
             frame,
             truth,
             accel_truth,
+            link,
         })));
         self.frame_index += 1;
         Ok(())
@@ -554,5 +581,6 @@ fn state_sample(s: &Snapshot, flight: &Flight) -> StateSample {
         balloon_diameter_m: s.balloon_diameter_m,
         air_density_kgpm3: s.air_density_kgpm3,
         wind_at_ball_mps: s.wind_at_ball_mps,
+        link: Vec::new(),
     }
 }

@@ -42,6 +42,8 @@ pub struct StateSample {
     pub air_density_kgpm3: f64,
     /// Wind at the ball, m/s.
     pub wind_at_ball_mps: [f64; 3],
+    /// Each ground station's link figures now (`link.stations`; empty without).
+    pub link: Vec<crate::link::StationBudget>,
 }
 
 /// One RS41 frame and the truth it was made from.
@@ -57,6 +59,8 @@ pub struct FrameSample {
     /// The radio's acceleration over the frame's window (the second before its stamp), for
     /// scoring flaggers; published on its own topic, never in the downlink.
     pub accel_truth: FrameTruth,
+    /// What each ground station made of the frame (`link.stations`; empty without).
+    pub link: Vec<crate::link::StationFrame>,
 }
 
 /// Something that happened during the flight.

@@ -14,3 +14,4 @@ float64 string_length_m                          # deployed length
 float64 balloon_diameter_m
 float64 air_density_kgpm3                        # at the ball
 geometry_msgs/Vector3 wind_at_ball_mps
+StationLink[] link                               # each ground station's link budget now

@@ -17,3 +17,4 @@ float64 battery_v
 uint8 satellites                     # satellites used in the fix
 float64 frame_peak_acceleration_mps2 # largest radio acceleration magnitude during the frame
 bool acceleration_limit_exceeded     # the frame's acceleration-limit flag
+StationLink[] link                   # each ground station's link and reception of this frame

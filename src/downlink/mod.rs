@@ -10,6 +10,8 @@
 //! - [`calibration`]: the 51-fragment calibration array and the counts ↔ PTU conversions.
 //! - [`gps`]: WGS84 and GPS time, and the simulated receiver; [`ptu`]: the PTU sensors.
 //! - [`params`]: the `downlink` section of a launch config.
+//! - [`fsk`]: discriminator audio and its demodulator; [`iq`]: complex baseband as an SDR
+//!   delivers it, and its streaming demodulator.
 //!
 //! No I/O, no clock, no OS randomness: noise comes from a seeded `ChaCha8Rng` the encoder owns.
 
@@ -21,6 +23,7 @@ pub mod encoder;
 pub mod formats;
 pub mod fsk;
 pub mod gps;
+pub mod iq;
 pub mod layout;
 pub mod params;
 pub mod ptu;

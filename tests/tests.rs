@@ -18,6 +18,7 @@ mod interop_dds;
 mod interop_hashes;
 mod interop_peers;
 mod interop_zenoh;
+mod iq;
 mod launch_configs;
 mod line_break;
 mod msg_schema;

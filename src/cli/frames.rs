@@ -1,4 +1,4 @@
-//! `sondetwin frames`: a simulated flight's RS41 frames to a file, as hex, bits or audio.
+//! `sondetwin frames`: a simulated flight's RS41 frames to a file, as hex, bits, audio or IQ.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -7,10 +7,11 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 
-use super::FrameFormat;
+use super::{FrameFormat, IqSampleTypeArg};
 use crate::config;
 use crate::downlink::formats::{BitEncoding, frame_second_bits, rawhex_line, xorhex_line};
 use crate::downlink::fsk::{FskParams, modulate, write_wav};
+use crate::downlink::iq::{IqModulator, IqParams, IqSampleType, REFERENCE_BANDWIDTH_HZ};
 use crate::link::{Link, Reception, StationTally};
 use crate::twin::Output;
 
@@ -30,7 +31,9 @@ pub struct FramesArgs {
     pub config: PathBuf,
     /// Output form: `rawhex` (descrambled hex lines), `xorhex` (on-air hex lines), `bits`
     /// (on-air bits, one per byte, 4800 per frame: 320 alternating preamble bits, the frame,
-    /// alternating idle bits up to the next second), `wav` (48 kHz discriminator audio).
+    /// alternating idle bits up to the next second), `wav` (48 kHz discriminator audio), `iq`
+    /// (raw interleaved complex baseband as an SDR delivers it, one second of air time per
+    /// frame; see `--iq-sample-type`, `--sample-rate`, `--centre-frequency`, `--snr`).
     #[arg(long, value_enum)]
     pub format: FrameFormat,
     /// How `bits` writes each bit: `bytes` (0x00/0x01) or `ascii` (`0`/`1`).
@@ -49,12 +52,35 @@ pub struct FramesArgs {
     /// The ground station (a `link.stations` name) whose reception the file holds: frames
     /// below its horizon or too weak to decode are left out, weak ones keep the byte errors
     /// the receiver made (default: the first station; none configured: every frame clean).
+    /// With `--format iq` every frame second is written: at the station's SNR for that frame
+    /// (the noise makes the errors), noise only while the sonde is below its horizon.
     #[arg(long, value_name = "NAME")]
     pub station: Option<String>,
+    /// IQ: how samples are written: `u8` (unsigned bytes, I then Q, zero at 127.5, as
+    /// `rtl_sdr` writes) or `s16` (signed 16-bit little-endian, I then Q).
+    #[arg(long, value_enum, default_value = "u8", value_name = "u8|s16")]
+    pub iq_sample_type: IqSampleTypeArg,
+    /// IQ: sample rate, Hz (default 48000; e.g. 2400000 as an RTL-SDR runs).
+    #[arg(long, value_name = "HZ")]
+    pub sample_rate: Option<f64>,
+    /// IQ: the frequency the receiver is tuned to, MHz; the sonde sits at its
+    /// downlink.tx_frequency_mhz minus this, and must lie inside ±sample-rate/2 (default: the
+    /// sonde's frequency, at 0 Hz).
+    #[arg(long, value_name = "MHZ")]
+    pub centre_frequency: Option<f64>,
+    /// IQ without link.stations: the SNR of every frame in 10 kHz, dB (default: no noise).
+    /// With stations the SNR comes from the station's link budget instead. The noise floor is
+    /// 0.1 rms per component of full scale and the carrier follows the SNR, up to 0.5.
+    #[arg(long, value_name = "DB")]
+    pub snr: Option<f64>,
     /// Override a launch-config key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
 }
+
+/// Noise rms per component of full scale in IQ files: dithers an 8-bit weak carrier well and
+/// leaves headroom for a carrier of 0.5 with the noise's peaks.
+const IQ_NOISE_FLOOR_RMS: f64 = 0.1;
 
 /// Runs `sondetwin frames`.
 pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
@@ -72,6 +98,19 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
         "--noise {}: must be within 0..=1 of full scale",
         args.noise
     );
+    let iq_only = [
+        ("--sample-rate", args.sample_rate.is_some()),
+        ("--centre-frequency", args.centre_frequency.is_some()),
+        ("--snr", args.snr.is_some()),
+    ];
+    if args.format != FrameFormat::Iq
+        && let Some((flag, _)) = iq_only.iter().find(|(_, given)| *given)
+    {
+        anyhow::bail!("{flag}: only for --format iq");
+    }
+    if let Some(snr) = args.snr {
+        anyhow::ensure!(!snr.is_nan(), "--snr {snr}: expected a number of dB");
+    }
     let mut twin = super::simulate::build_twin(&loaded, super::simulate::now_unix_s())?;
     let c = &loaded.config;
     let site = crate::downlink::gps::Geodetic {
@@ -96,8 +135,24 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
     };
     let mut tallies =
         vec![StationTally::default(); link.as_ref().map_or(0, |l| l.stations().count())];
+    // A station's SNR is in its own bandwidth; the IQ's noise is set in the reference one.
+    let l_bandwidth: Vec<f64> = link
+        .as_ref()
+        .map(|l| l.stations().map(|s| s.bandwidth_hz).collect())
+        .unwrap_or_default();
     let mut decoders = vec![crate::downlink::decoder::Rs41Decoder::new(); tallies.len()];
+    if let (Some(l), Some(_)) = (&link, args.snr) {
+        let names: Vec<&str> = l.stations().map(|s| s.name.as_str()).collect();
+        anyhow::bail!(
+            "--snr: the SNR comes from link.stations ({}) here; leave --snr out, or fly without stations",
+            names.join(", ")
+        );
+    }
     let mut frames = Vec::new();
+    // What the IQ carries: every frame's clean on-air bytes, with its SNR in the reference
+    // bandwidth (−∞: not heard); the noise, not the link's byte errors, corrupts it.
+    let mut air: Vec<(Vec<u8>, f64)> = Vec::new();
+    let fixed_snr = args.snr.unwrap_or(f64::INFINITY);
     super::simulate::fly(
         &mut twin,
         Some(duration),
@@ -109,6 +164,7 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
             };
             let Some(link) = link.as_mut() else {
                 frames.push(f.frame.bytes.clone());
+                air.push((f.frame.on_air(), fixed_snr));
                 return Ok(());
             };
             for (i, got) in link
@@ -124,6 +180,16 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
                     .as_ref()
                     .is_some_and(|b| decoders[i].decode_on_air(b).is_ok());
                 tallies[i].count(f.t_s, &got, decoded);
+                if Some(i) == station {
+                    let snr = match got.reception {
+                        Reception::NotInView => f64::NEG_INFINITY,
+                        Reception::Heard { .. } => {
+                            let bandwidth = l_bandwidth[i];
+                            got.budget.snr_db + 10.0 * (bandwidth / REFERENCE_BANDWIDTH_HZ).log10()
+                        }
+                    };
+                    air.push((f.frame.on_air(), snr));
+                }
                 if Some(i) == station && decoded {
                     let mut bytes = heard.expect("decoded frames were heard");
                     crate::downlink::scramble::xor_mask(&mut bytes);
@@ -179,6 +245,41 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
                 .collect();
             let samples = modulate(&on_air, &params, loaded.config.seed)?;
             write_wav(&samples, params.sample_rate_hz, &mut w)?;
+        }
+        FrameFormat::Iq => {
+            let tx_mhz = loaded.config.downlink.tx_frequency_mhz;
+            let centre_mhz = args.centre_frequency.unwrap_or(tx_mhz);
+            let params = IqParams {
+                sample_rate_hz: args.sample_rate.unwrap_or(48_000.0),
+                offset_hz: (tx_mhz - centre_mhz) * 1e6,
+                ..IqParams::default()
+            };
+            let mut m = IqModulator::new(params, loaded.config.seed).with_context(|| {
+                format!(
+                    "--sample-rate {} --centre-frequency {centre_mhz} (sonde at {tx_mhz} MHz)",
+                    params.sample_rate_hz
+                )
+            })?;
+            let sample_type = IqSampleType::from(args.iq_sample_type);
+            let (mut samples, mut bytes) = (Vec::new(), Vec::new());
+            for (on_air, snr) in &air {
+                samples.clear();
+                m.push_frame_at_noise_floor(Some(on_air), *snr, IQ_NOISE_FLOOR_RMS, &mut samples)?;
+                bytes.clear();
+                sample_type.encode(&samples, &mut bytes);
+                w.write_all(&bytes)?;
+            }
+            w.flush()?;
+            let heard = air.iter().filter(|(_, s)| *s > f64::NEG_INFINITY).count();
+            eprintln!(
+                "wrote {} s of IQ ({} frames heard) at {} Hz, the sonde at {:+} Hz, to {}",
+                air.len(),
+                heard,
+                params.sample_rate_hz,
+                params.offset_hz,
+                args.out.display()
+            );
+            return Ok(ExitCode::SUCCESS);
         }
     }
     w.flush()?;

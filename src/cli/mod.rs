@@ -44,9 +44,10 @@ pub enum Command {
     Run(run::RunArgs),
     /// Fly a launch config offline as fast as possible and print a summary.
     Simulate(simulate::SimulateArgs),
-    /// Write a simulated flight's RS41 frames as rawhex, xorhex, bits or wav audio.
+    /// Write a simulated flight's RS41 frames as rawhex, xorhex, bits, wav audio or raw IQ.
     Frames(frames::FramesArgs),
-    /// Decode RS41 frames (rawhex, xorhex, bits or wav) into decoder JSON, one object per line.
+    /// Decode RS41 frames (rawhex, xorhex, bits, wav or raw IQ) into decoder JSON, one object per
+    /// line.
     Decode(decode::DecodeArgs),
     /// Draw a flight from a recording or a CSV into a PNG.
     Plot(plot::PlotArgs),
@@ -74,6 +75,27 @@ pub enum FrameFormat {
     Bits,
     /// 48 kHz mono audio of the 4800-baud 2-FSK signal, as an FM discriminator outputs it.
     Wav,
+    /// Raw interleaved complex baseband (IQ, no header) of the 2-FSK signal as an SDR delivers
+    /// it: `--iq-sample-type`, `--sample-rate`, `--centre-frequency` describe it.
+    Iq,
+}
+
+/// `--iq-sample-type` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum IqSampleTypeArg {
+    /// Unsigned bytes, I then Q, zero at 127.5 (as `rtl_sdr` writes).
+    U8,
+    /// Signed 16-bit little-endian, I then Q.
+    S16,
+}
+
+impl From<IqSampleTypeArg> for crate::downlink::iq::IqSampleType {
+    fn from(a: IqSampleTypeArg) -> Self {
+        match a {
+            IqSampleTypeArg::U8 => Self::U8,
+            IqSampleTypeArg::S16 => Self::S16,
+        }
+    }
 }
 
 /// Sets up logging on stderr.

@@ -1,6 +1,7 @@
 //! Text and bit-stream forms of RS41 frames for `sondetwin frames` and `sondetwin decode`:
 //! `rawhex` (descrambled frame per line), `xorhex` (on-air bytes per line), `bits` (one on-air
-//! bit per byte, least significant bit of each byte first) and the `wav` hook.
+//! bit per byte, least significant bit of each byte first), the `wav` hook, and raw IQ read as
+//! a stream ([`decode_iq_stream`]).
 
 use std::str::FromStr;
 
@@ -56,6 +57,9 @@ pub enum InputError {
     /// The demodulator failed.
     #[error("wav: {0}")]
     Wav(String),
+    /// Raw IQ could not be read, or its parameters are out of range.
+    #[error("iq: {0}")]
+    Iq(String),
 }
 
 /// Lower-case hex of bytes.
@@ -261,6 +265,67 @@ pub fn decode_input(
             result: decoder.decode(f),
         })
         .collect())
+}
+
+/// Bytes of raw IQ read at a time by [`decode_iq_stream`].
+const IQ_READ_BYTES: usize = 1 << 20;
+
+/// Raw interleaved IQ from `reader`, read and demodulated a chunk at a time (memory stays
+/// bounded whatever the length: 10 min at 2.4 MHz is 2.9 GB as u8); every frame found is
+/// descrambled, decoded with `decoder` at once and handed to `each`. Returns the frames found.
+/// A partial sample at the end is ignored with a warning.
+pub fn decode_iq_stream<R: std::io::Read>(
+    mut reader: R,
+    sample_type: super::iq::IqSampleType,
+    params: &super::iq::IqParams,
+    decoder: &mut Rs41Decoder,
+    mut each: impl FnMut(DecodeOutcome) -> std::io::Result<()>,
+) -> Result<usize, InputError> {
+    let mut demod =
+        super::iq::IqDemodulator::new(*params).map_err(|e| InputError::Iq(e.to_string()))?;
+    let mut buf = vec![0u8; IQ_READ_BYTES];
+    let (mut filled, mut read_total, mut index) = (0usize, 0u64, 0usize);
+    let mut samples = Vec::new();
+    let mut hand_out = |frames: Vec<super::fsk::DemodFrame>, index: &mut usize| {
+        for f in frames {
+            let mut bytes = f.bytes;
+            scramble::xor_mask(&mut bytes);
+            let outcome = DecodeOutcome {
+                index: *index,
+                result: decoder.decode(&bytes),
+            };
+            *index += 1;
+            each(outcome).map_err(|e| InputError::Iq(format!("writing a frame: {e}")))?;
+        }
+        Ok::<(), InputError>(())
+    };
+    loop {
+        let n = match reader.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => {
+                return Err(InputError::Iq(format!(
+                    "reading after {read_total} bytes: {e}"
+                )));
+            }
+        };
+        read_total += n as u64;
+        filled += n;
+        samples.clear();
+        let used = sample_type.decode(&buf[..filled], &mut samples);
+        buf.copy_within(used..filled, 0);
+        filled -= used;
+        hand_out(demod.push(&samples), &mut index)?;
+    }
+    if filled > 0 {
+        tracing::warn!(
+            "iq: the input ends inside a sample ({filled} of {} bytes); that part is ignored",
+            sample_type.bytes_per_sample()
+        );
+    }
+    hand_out(demod.finish(), &mut index)?;
+    Ok(index)
 }
 
 fn descrambled(mut frames: Vec<Vec<u8>>) -> Vec<Vec<u8>> {

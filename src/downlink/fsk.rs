@@ -499,7 +499,9 @@ impl MatchedFilter {
     fn cumulative(prefix: &[f64], x: f64) -> f64 {
         let len = prefix.len() - 1;
         let x = x.clamp(0.0, len as f64);
-        let i = (x.floor() as usize).min(len - 1);
+        // x ≥ 0, so truncation is the floor: without SSE4.1 in the baseline target `floor` is
+        // a library call, and this runs several times per sample (a third of an IQ decode).
+        let i = (x as usize).min(len - 1);
         let frac = x - i as f64;
         prefix[i] + frac * (prefix[i + 1] - prefix[i])
     }

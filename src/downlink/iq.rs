@@ -236,6 +236,8 @@ pub struct IqModulator {
     tail: Vec<bool>,
     /// Scratch: this period's bits with the neighbours on both sides.
     bits: Vec<bool>,
+    /// Scratch: random bytes of the noise.
+    noise_words: Vec<u8>,
 }
 
 impl IqModulator {
@@ -274,6 +276,7 @@ impl IqModulator {
             last_sigma: 0.0,
             tail: (0..=reach).map(|i| i % 2 == 1).collect(),
             bits: Vec::new(),
+            noise_words: Vec::new(),
         })
     }
 
@@ -393,65 +396,76 @@ impl IqModulator {
         let base = k0 - margin as i64;
         let row_len = SHAPE_STEPS + 1;
         let width = 2 * self.reach + 1;
-        let noise_scale = (sigma / NOISE_STD) as f32;
+        let first_new = out.len();
         out.reserve((end - self.emitted) as usize);
-        let (mut cos, mut sin) = (1.0f64, 0.0f64);
-        let mut current = i64::MIN;
-        let mut row = 0;
-        for n in self.emitted..end {
-            // The step from sample n to n + 1 takes the frequency at its midpoint, so that the
-            // phase is the integral of the frequency and not half a sample late.
-            let t = (n as f64 + 0.5) * bits_per_sample;
-            let kf = t.floor();
+        let mut n = self.emitted;
+        // One bit at a time: the pattern and the phasor's re-synchronisation once per bit,
+        // and no `floor` per sample (a library call without SSE4.1).
+        while n < end {
+            let kf = ((n as f64 + 0.5) * bits_per_sample).floor();
             let k = kf as i64;
-            if k != current {
-                current = k;
-                let first = (k - base) as usize - self.reach;
-                let pattern = self.bits[first..first + width]
-                    .iter()
-                    .enumerate()
-                    .fold(0usize, |acc, (i, &b)| acc | (usize::from(b) << i));
-                row = pattern * row_len;
-                self.phase = self.phase.rem_euclid(TAU);
-                (sin, cos) = self.phase.sin_cos();
+            // Samples whose step midpoint lies in bit k: (m + 0.5)·bits_per_sample < k + 1.
+            let stop = ((((k + 1) as f64) / bits_per_sample - 0.5).ceil() as u64).clamp(n + 1, end);
+            let first = (k - base) as usize - self.reach;
+            let pattern = self.bits[first..first + width]
+                .iter()
+                .enumerate()
+                .fold(0usize, |acc, (i, &b)| acc | (usize::from(b) << i));
+            let row = &self.shape[pattern * row_len..(pattern + 1) * row_len];
+            self.phase = self.phase.rem_euclid(TAU);
+            let (mut sin, mut cos) = self.phase.sin_cos();
+            for m in n..stop {
+                let u = (m as f64 + 0.5) * bits_per_sample - kf;
+                let x = (u * SHAPE_STEPS as f64).max(0.0);
+                let i = (x as usize).min(SHAPE_STEPS - 1);
+                let level = row[i] + (x - i as f64) * (row[i + 1] - row[i]);
+                out.push(Iq::new((amplitude * cos) as f32, (amplitude * sin) as f32));
+                let dphi = w0 + wd * level;
+                self.phase += dphi;
+                if rotate {
+                    let d2 = dphi * dphi;
+                    let dc =
+                        1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+                    let ds = dphi * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+                    (cos, sin) = (cos * dc - sin * ds, cos * ds + sin * dc);
+                } else {
+                    (sin, cos) = self.phase.sin_cos();
+                }
             }
-            let x = (t - kf) * SHAPE_STEPS as f64;
-            let i = (x as usize).min(SHAPE_STEPS - 1);
-            let lo = self.shape[row + i];
-            let level = lo + (x - i as f64) * (self.shape[row + i + 1] - lo);
-            let mut z = Iq::new((amplitude * cos) as f32, (amplitude * sin) as f32);
-            let dphi = w0 + wd * level;
-            self.phase += dphi;
-            if rotate {
-                let d2 = dphi * dphi;
-                let dc = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
-                let ds = dphi * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-                (cos, sin) = (cos * dc - sin * ds, cos * ds + sin * dc);
-            } else {
-                (sin, cos) = self.phase.sin_cos();
+            n = stop;
+        }
+        if sigma > 0.0 {
+            let scale = (sigma / NOISE_STD) as f32;
+            // Random words a block at a time: the generator's block function runs vectorised
+            // instead of once per call.
+            for chunk in out[first_new..].chunks_mut(NOISE_BLOCK) {
+                self.noise_words.resize(8 * chunk.len(), 0);
+                self.rng.fill_bytes(&mut self.noise_words);
+                for (z, w) in chunk.iter_mut().zip(self.noise_words.chunks_exact(8)) {
+                    let [a, b, c, d, e, f, g, h] = *w else {
+                        unreachable!("chunks of 8")
+                    };
+                    let sum = |p: u8, q: u8, r: u8, s: u8| {
+                        (u32::from(p) + u32::from(q) + u32::from(r) + u32::from(s)) as f32 - 510.0
+                    };
+                    z.re += scale * sum(a, b, c, d);
+                    z.im += scale * sum(e, f, g, h);
+                }
             }
-            if sigma > 0.0 {
-                let r = self.rng.next_u64();
-                z.re += noise_scale * (byte_sum(r) - 510.0);
-                z.im += noise_scale * (byte_sum(r >> 32) - 510.0);
-            }
-            out.push(z);
         }
         self.emitted = end;
     }
 }
 
 /// Standard deviation of the sum of four independent uniform bytes: √(4·(256² − 1)/12).
+/// The noise of a component is such a sum of four random bytes less its mean 510 (an
+/// Irwin–Hall deviate): a fraction of the cost of a Box–Muller pair, and after the
+/// demodulator's filters, which sum dozens to hundreds of samples, Gaussian to any measurable
+/// degree (only single samples' tails, cut at 3.45σ, differ).
 const NOISE_STD: f64 = 147.801_894_440_297_8;
 
-/// Sum of the four low bytes of `r`: an Irwin–Hall deviate, mean 510. Four bytes of one random
-/// word per component cost a fraction of a Box–Muller pair, and the demodulator's filters sum
-/// dozens to hundreds of samples, after which the noise is Gaussian to any measurable degree
-/// (only the single-sample tails, cut at 3.45σ, differ).
-#[inline]
-fn byte_sum(r: u64) -> f32 {
-    ((r & 0xFF) + (r >> 8 & 0xFF) + (r >> 16 & 0xFF) + (r >> 24 & 0xFF)) as f32
-}
+/// Samples whose noise words are drawn at a time.
+const NOISE_BLOCK: usize = 4096;
 
 /// Windowed-sinc (Blackman) low-pass taps at `rate_hz` with the −6 dB point at `cutoff_hz`
 /// and a transition `transition_hz` wide, unit gain at 0 Hz.
@@ -566,14 +580,14 @@ impl Cic {
             if self.count == self.factor {
                 self.count = 0;
                 let mut y = [0f32; 2];
-                for c in 0..2 {
-                    let mut v = self.integrators[c][3];
-                    for d in &mut self.combs[c] {
+                for ((y, s), combs) in y.iter_mut().zip(&self.integrators).zip(&mut self.combs) {
+                    let mut v = s[3];
+                    for d in combs {
                         let prev = *d;
                         *d = v;
                         v = v.wrapping_sub(prev);
                     }
-                    y[c] = v as f32 * self.out_scale;
+                    *y = v as f32 * self.out_scale;
                 }
                 out.push(Iq::new(y[0], y[1]));
             }
@@ -840,24 +854,27 @@ impl IqSampleType {
     }
 }
 
-/// Appends `samples` as interleaved unsigned bytes (I, Q): `round(127.5 + 127.5·x)`, clipped
-/// to 0..=255.
+/// Appends `samples` as interleaved unsigned bytes (I, Q): `127.5 + 127.5·x` rounded (halves
+/// up), clipped to 0..=255.
 pub fn iq_to_u8(samples: &[Iq], out: &mut Vec<u8>) {
     out.reserve(2 * samples.len());
     for z in samples {
         for x in [z.re, z.im] {
-            out.push((127.5 + 127.5 * x).round().clamp(0.0, 255.0) as u8);
+            // Truncating a non-negative value is a floor; + 0.5 makes it a rounding (and
+            // `round` is a library call per component without SSE4.1).
+            out.push((128.0 + 127.5 * x).clamp(0.0, 255.0) as u8);
         }
     }
 }
 
-/// Appends `samples` as interleaved signed 16-bit little-endian (I, Q): `round(32767·x)`,
-/// clipped.
+/// Appends `samples` as interleaved signed 16-bit little-endian (I, Q): `32767·x` rounded
+/// (halves up), clipped.
 pub fn iq_to_s16le(samples: &[Iq], out: &mut Vec<u8>) {
     out.reserve(4 * samples.len());
     for z in samples {
         for x in [z.re, z.im] {
-            let v = (32767.0 * x).round().clamp(-32768.0, 32767.0) as i16;
+            // Rounded (halves up) by truncating a non-negative value, as in `iq_to_u8`.
+            let v = ((32768.5 + 32767.0 * x).clamp(0.0, 65535.0) as u32 as i32 - 32768) as i16;
             out.extend_from_slice(&v.to_le_bytes());
         }
     }
@@ -965,8 +982,8 @@ mod tests {
         assert!((freq(45) - 2400.0).abs() < 30.0, "{}", freq(45));
         assert!((freq(125) + 2400.0).abs() < 30.0, "{}", freq(125));
         let mut largest_step = 0f64;
-        for n in 0..out.len() - 1 {
-            assert!((out[n].norm() - 0.5).abs() < 1e-5, "amplitude at {n}");
+        for (n, z) in out.iter().enumerate().take(out.len() - 1) {
+            assert!((z.norm() - 0.5).abs() < 1e-5, "amplitude at {n}");
             largest_step = largest_step.max(freq(n).abs());
         }
         assert!(largest_step < 2401.0, "a phase jump: {largest_step} Hz");

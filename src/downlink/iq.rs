@@ -52,7 +52,8 @@ const AUDIO_RATE_HZ: f64 = 48_000.0;
 pub const WINDOW_S: f64 = 12.0;
 /// Highest sample rate, Hz: the CIC filter's integers must hold its gain (R⁴ for R ≤ 1024).
 pub const MAX_SAMPLE_RATE_HZ: f64 = 50e6;
-/// Table steps per bit of the shaped frequency (linear interpolation between them).
+/// Table steps per bit of the shaped frequency (a sample takes the nearest: 1/512 bit off at
+/// most, a few hertz of instantaneous frequency).
 const SHAPE_STEPS: usize = 256;
 /// Input samples the demodulator processes at a time (bounds its scratch buffers).
 const BLOCK: usize = 1 << 14;
@@ -220,9 +221,10 @@ pub struct IqModulator {
     params: IqParams,
     /// Neighbouring bits on each side whose Gaussian tails reach into a bit.
     reach: usize,
-    /// Shaped level within a bit for every pattern of the 2·reach+1 bits around it: row
-    /// `pattern` holds `SHAPE_STEPS + 1` values over the bit.
-    shape: Vec<f64>,
+    /// For every pattern of the 2·reach+1 bits around a bit, at `SHAPE_STEPS + 1` points over
+    /// the bit: the phase step of one sample at the shaped frequency there, with its cosine
+    /// and sine (row `pattern`).
+    steps: Vec<[f64; 3]>,
     rng: ChaCha8Rng,
     /// Samples emitted so far, so fractional period lengths do not drift.
     emitted: u64,
@@ -251,7 +253,9 @@ impl IqModulator {
         let reach = ((1.5 + 4.0 * sigma).ceil() as usize - 1).max(1);
         let width = 2 * reach + 1;
         let pulse = |tau: f64| normal_cdf((tau + 0.5) / sigma) - normal_cdf((tau - 0.5) / sigma);
-        let mut shape = Vec::with_capacity((1 << width) * (SHAPE_STEPS + 1));
+        let w0 = TAU * params.offset_hz / params.sample_rate_hz;
+        let wd = TAU * params.deviation_hz / params.sample_rate_hz;
+        let mut steps = Vec::with_capacity((1 << width) * (SHAPE_STEPS + 1));
         for pattern in 0..1usize << width {
             for step in 0..=SHAPE_STEPS {
                 let u = step as f64 / SHAPE_STEPS as f64;
@@ -262,13 +266,14 @@ impl IqModulator {
                         sign * pulse(u - 0.5 + reach as f64 - i as f64)
                     })
                     .sum();
-                shape.push(level);
+                let dphi = w0 + wd * level;
+                steps.push([dphi, dphi.cos(), dphi.sin()]);
             }
         }
         Ok(Self {
             params,
             reach,
-            shape,
+            steps,
             rng: ChaCha8Rng::seed_from_u64(seed),
             emitted: 0,
             periods: 0,
@@ -386,21 +391,18 @@ impl IqModulator {
                 .take(margin),
         );
 
-        let fs = p.sample_rate_hz;
-        let bits_per_sample = p.baud / fs;
-        let w0 = TAU * p.offset_hz / fs;
-        let wd = TAU * p.deviation_hz / fs;
-        // Small phase steps: a rotating phasor with a Taylor rotation, re-synchronised with the
-        // exact phase at every bit, is several times cheaper than a sine and cosine per sample.
-        let rotate = w0.abs() + wd <= 0.5;
+        let bits_per_sample = p.baud / p.sample_rate_hz;
+        // Small phase steps: a rotating phasor, re-synchronised with the exact phase at every
+        // bit, is several times cheaper than a sine and cosine per sample.
+        let rotate = (TAU * (p.offset_hz.abs() + p.deviation_hz) / p.sample_rate_hz) <= 0.5;
         let base = k0 - margin as i64;
         let row_len = SHAPE_STEPS + 1;
         let width = 2 * self.reach + 1;
         let first_new = out.len();
-        out.reserve((end - self.emitted) as usize);
+        let mut phase = self.phase;
         let mut n = self.emitted;
         // One bit at a time: the pattern and the phasor's re-synchronisation once per bit,
-        // and no `floor` per sample (a library call without SSE4.1).
+        // and no `floor` (a library call without SSE4.1) or u64 conversion per sample.
         while n < end {
             let kf = ((n as f64 + 0.5) * bits_per_sample).floor();
             let k = kf as i64;
@@ -411,29 +413,29 @@ impl IqModulator {
                 .iter()
                 .enumerate()
                 .fold(0usize, |acc, (i, &b)| acc | (usize::from(b) << i));
-            let row = &self.shape[pattern * row_len..(pattern + 1) * row_len];
-            self.phase = self.phase.rem_euclid(TAU);
-            let (mut sin, mut cos) = self.phase.sin_cos();
-            for m in n..stop {
-                let u = (m as f64 + 0.5) * bits_per_sample - kf;
-                let x = (u * SHAPE_STEPS as f64).max(0.0);
-                let i = (x as usize).min(SHAPE_STEPS - 1);
-                let level = row[i] + (x - i as f64) * (row[i + 1] - row[i]);
-                out.push(Iq::new((amplitude * cos) as f32, (amplitude * sin) as f32));
-                let dphi = w0 + wd * level;
-                self.phase += dphi;
+            let row = &self.steps[pattern * row_len..(pattern + 1) * row_len];
+            phase = phase.rem_euclid(TAU);
+            let (mut sin, mut cos) = phase.sin_cos();
+            // Position of the step midpoint in the bit, in table steps.
+            let mut x = ((n as f64 + 0.5) * bits_per_sample - kf) * SHAPE_STEPS as f64;
+            let dx = bits_per_sample * SHAPE_STEPS as f64;
+            let start = out.len();
+            out.resize(start + (stop - n) as usize, Iq::new(0.0, 0.0));
+            for z in &mut out[start..] {
+                let i = ((x + 0.5) as i64).clamp(0, SHAPE_STEPS as i64) as usize;
+                let [dphi, dc, ds] = row[i];
+                *z = Iq::new((amplitude * cos) as f32, (amplitude * sin) as f32);
+                phase += dphi;
                 if rotate {
-                    let d2 = dphi * dphi;
-                    let dc =
-                        1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
-                    let ds = dphi * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
                     (cos, sin) = (cos * dc - sin * ds, cos * ds + sin * dc);
                 } else {
-                    (sin, cos) = self.phase.sin_cos();
+                    (sin, cos) = phase.sin_cos();
                 }
+                x += dx;
             }
             n = stop;
         }
+        self.phase = phase;
         if sigma > 0.0 {
             let scale = (sigma / NOISE_STD) as f32;
             // Random words a block at a time: the generator's block function runs vectorised

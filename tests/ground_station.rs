@@ -244,6 +244,7 @@ fn all_accepted(path: &str, datagrams: &[Vec<u8>], now: f64) -> Vec<Value> {
 fn every_frame_of_a_10_min_flight_is_accepted_on_every_path() {
     use sondetwin::downlink::formats::{BitEncoding, frame_second_bits, rawhex_line, xorhex_line};
     use sondetwin::downlink::fsk::{FskParams, modulate, write_wav};
+    use sondetwin::downlink::iq::{IqModulator, IqParams, IqSampleType};
     let dir = tempfile::tempdir().unwrap();
     // One flight near now (the station's clock window), written in every form `frames`
     // writes (the same library calls), then decoded by the real `decode` command.
@@ -285,6 +286,19 @@ fn every_frame_of_a_10_min_flight_is_accepted_on_every_path() {
     )
     .unwrap();
     let wav = wav.into_inner();
+    // IQ at 48 kHz, the sonde 10 kHz above the tuned centre, 30 dB SNR in 10 kHz, 8-bit.
+    let iq_params = IqParams {
+        offset_hz: 10_000.0,
+        ..IqParams::default()
+    };
+    let mut iq_mod = IqModulator::new(iq_params, 7).unwrap();
+    let (mut iq, mut iq_bytes) = (Vec::new(), Vec::new());
+    for f in &on_air {
+        iq.clear();
+        iq_mod.push_frame(Some(f), 30.0, &mut iq);
+        IqSampleType::U8.encode(&iq, &mut iq_bytes);
+    }
+    let iq_file = write("f.iq", iq_bytes);
     let inputs = [
         ("rawhex", write("f.rawhex", text(rawhex_line))),
         ("xorhex", write("f.xorhex", text(xorhex_line))),
@@ -293,8 +307,23 @@ fn every_frame_of_a_10_min_flight_is_accepted_on_every_path() {
         ("wav", write("f.wav", wav)),
     ];
     let mut reference: Option<Vec<Value>> = None;
-    for (format, file) in &inputs {
-        let out = sondetwin(&["decode", "--format", format, "--freq", "402.5", file]);
+    let iq_args = [
+        "--iq-sample-type",
+        "u8",
+        "--sample-rate",
+        "48000",
+        "--centre-frequency",
+        "402.49",
+        "--tx-frequency",
+        "402.5",
+    ];
+    for (format, file) in inputs.iter().chain([&("iq", iq_file)]) {
+        let mut args = vec!["decode", "--format", format, "--freq", "402.5"];
+        if *format == "iq" {
+            args.extend(iq_args);
+        }
+        args.push(file);
+        let out = sondetwin(&args);
         let path = format!("decode --format {format} {file}");
         let objects = all_accepted(&path, &lines_as_datagrams(&out.stdout), now_unix_s());
         assert_eq!(objects.len(), 601, "{path}: frames 0..=600");
@@ -307,7 +336,9 @@ fn every_frame_of_a_10_min_flight_is_accepted_on_every_path() {
             Some(r) => assert_eq!(r, &objects, "{path} decodes differently from rawhex"),
         }
     }
-    println!("decode: 601 frames accepted from rawhex, xorhex, bits (bytes, ascii) and wav");
+    println!(
+        "decode: 601 frames accepted from rawhex, xorhex, bits (bytes, ascii), wav and iq (u8, 48 kHz)"
+    );
 }
 
 #[test]

@@ -215,3 +215,63 @@ fn dds_wind_from_cyclonedds_changes_the_drift_and_garbage_is_rejected() {
         last.radio_velocity_mps.x
     );
 }
+
+/// `simulate --wind-from` of a recording split into parts reads the wind inputs of every
+/// part; pointed at a later part it says which file to re-fly from.
+#[test]
+fn wind_from_a_recording_in_parts_reads_every_part() {
+    use sondetwin::node::topics::Topic;
+    use sondetwin::record::writer::{Recorder, RecorderOptions};
+    use std::collections::BTreeMap;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let options = RecorderOptions {
+        flush_interval: Duration::from_secs(3600),
+        chunks_per_file: 10,
+        ..RecorderOptions::default()
+    };
+    let spec = Topic::WindField.channel_spec("/radiosonde/wind_field");
+    let rec = Recorder::start(&path, &[spec], options).unwrap();
+    let h = rec.handle();
+    let launch_ns: u64 = 1_800_000_000_000_000_000;
+    let yaml = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml"),
+    )
+    .unwrap();
+    h.metadata(
+        "sondetwin",
+        BTreeMap::from([
+            ("config_yaml".to_owned(), yaml),
+            ("launch_utc_ns".to_owned(), launch_ns.to_string()),
+        ]),
+    );
+    for k in 0..25u64 {
+        let t = launch_ns + k * 1_000_000_000;
+        assert!(h.message(0, t, t, east_wind(k as f64).to_cdr()));
+        assert!(h.flush());
+    }
+    drop(h);
+    let summary = rec.finish();
+    assert_eq!(summary.more_parts.len(), 2, "{}", summary.describe());
+
+    let (_, replayed) =
+        sondetwin::cli::simulate::load_recorded(&path, &[], false).expect("the first part");
+    let times: Vec<f64> = replayed.winds.iter().map(|(t, _)| *t).collect();
+    assert_eq!(times.len(), 25);
+    assert!(
+        times
+            .iter()
+            .enumerate()
+            .all(|(k, t)| (t - k as f64).abs() < 1e-9),
+        "{times:?}"
+    );
+    assert_eq!(replayed.winds[24].1.u_mps[0], 24.0);
+
+    let err = sondetwin::cli::simulate::load_recorded(&summary.more_parts[0], &[], false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("later part") && err.contains("run.mcap"),
+        "{err}"
+    );
+}

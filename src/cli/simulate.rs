@@ -539,19 +539,37 @@ pub fn load_recorded(
     overrides: &[String],
     accept_damaged: bool,
 ) -> anyhow::Result<(Loaded, Replayed)> {
-    let rec = crate::record::Recording::open(path)?;
-    if rec.recovery.damaged() {
-        if !accept_damaged {
-            bail!(
-                "{} is damaged: {}; wind inputs in the skipped parts are missing, so the re-flown flight would differ (pass --accept-damaged to re-fly it anyway)",
-                path.display(),
+    let open = |p: &Path| -> anyhow::Result<crate::record::Recording> {
+        let rec = crate::record::Recording::open(p)?;
+        if rec.recovery.damaged() {
+            if !accept_damaged {
+                bail!(
+                    "{} is damaged: {}; wind inputs in the skipped parts are missing, so the re-flown flight would differ (pass --accept-damaged to re-fly it anyway)",
+                    p.display(),
+                    rec.recovery
+                );
+            }
+            tracing::warn!(
+                "{} is damaged: {}; re-flying what was read",
+                p.display(),
                 rec.recovery
             );
         }
-        tracing::warn!(
-            "{} is damaged: {}; re-flying what was read",
+        Ok(rec)
+    };
+    let rec = open(path)?;
+    // A later part of a split recording holds the run's metadata too, but only its own
+    // stretch of wind inputs: the re-flight starts from the first part.
+    if let Some(first) = rec
+        .metadata
+        .iter()
+        .find(|(n, _)| n == "sondetwin_part")
+        .and_then(|(_, m)| m.get("first"))
+    {
+        bail!(
+            "{} is a later part of a split recording; re-fly from its first part, {}, which brings the others",
             path.display(),
-            rec.recovery
+            path.with_file_name(first).display()
         );
     }
     let meta = rec.sondetwin_metadata().with_context(|| {
@@ -575,7 +593,19 @@ pub fn load_recorded(
         None,
     )?;
     loaded.path = Some(path.to_owned());
-    let winds = crate::record::reader::winds_of(&rec)?
+    // The wind inputs of every part, in order: `NAME.part2.mcap`, `NAME.part3.mcap`, … beside
+    // the first, as long as they exist.
+    let mut recorded = crate::record::reader::winds_of(&rec)?;
+    drop(rec);
+    for number in 2.. {
+        let part = crate::record::writer::part_path(path, number);
+        if !part.exists() {
+            break;
+        }
+        recorded.extend(crate::record::reader::winds_of(&open(&part)?)?);
+        tracing::info!("read the wind inputs of {}", part.display());
+    }
+    let winds = recorded
         .into_iter()
         .map(|(t_ns, w)| ((t_ns as i64 - launch_utc_ns) as f64 * 1e-9, w))
         .collect();

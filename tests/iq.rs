@@ -370,3 +370,88 @@ fn frames_iq_decodes_to_the_rawhex_frames_at_both_sample_types_and_an_offset() {
         "{err}"
     );
 }
+
+#[test]
+fn frames_iq_with_a_station_has_its_snr_and_nothing_below_its_horizon() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = default_config();
+    // 200 km north of the launch, with a poor receiver: the sonde rises into view after some
+    // 340 s, at an SNR near the demodulator's threshold.
+    let station = "link.stations=[{name: far, latitude_deg: 62.6, longitude_deg: 23.498, altitude_m: 100.0, noise_figure_db: 16}]";
+    let mut common: Vec<&str> = vec![
+        cfg.to_str().unwrap(),
+        "--duration",
+        "600",
+        "--set",
+        "launch.time=2026-06-01T11:30:00Z",
+    ];
+    common.extend(super::interop_peers::WITHOUT_FLUCTUATIONS);
+    let hex = dir.path().join("all.txt");
+    let mut args = vec![
+        "frames",
+        "--format",
+        "rawhex",
+        "--out",
+        hex.to_str().unwrap(),
+    ];
+    args.extend(&common);
+    sondetwin(&args);
+    let frame_numbers = |o: &std::process::Output| -> Vec<u64> {
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .map(|l| {
+                let v: serde_json::Value = serde_json::from_str(l).unwrap();
+                v["frame"].as_u64().unwrap()
+            })
+            .collect()
+    };
+    let all = frame_numbers(&sondetwin(&[
+        "decode",
+        "--format",
+        "rawhex",
+        hex.to_str().unwrap(),
+    ]));
+    assert_eq!(all.len(), 601);
+    let iq = dir.path().join("far.iq");
+    let mut args = vec!["frames", "--format", "iq", "--out", iq.to_str().unwrap()];
+    args.extend(&common);
+    args.extend(["--set", station]);
+    let written = sondetwin(&args);
+    let stderr = String::from_utf8_lossy(&written.stderr);
+    let heard: usize = stderr
+        .split(" frames heard)")
+        .next()
+        .and_then(|s| s.rsplit('(').next())
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no count of frames heard in {stderr}"));
+    assert_eq!(
+        std::fs::metadata(&iq).unwrap().len(),
+        601 * 48_000 * 2,
+        "every second written, heard or not"
+    );
+    let decoded = sondetwin(&["decode", "--format", "iq", iq.to_str().unwrap()]);
+    let got = frame_numbers(&decoded);
+    let first_in_view = all[all.len() - heard];
+    println!(
+        "station 200 km away, noise figure 16 dB: {heard} of 601 frames above its horizon (from frame {first_in_view}), {} decoded from its IQ; the link model: {}; decode: {}",
+        got.len(),
+        stderr
+            .lines()
+            .find(|l| l.starts_with("station far"))
+            .unwrap_or(""),
+        String::from_utf8_lossy(&decoded.stderr)
+            .lines()
+            .last()
+            .unwrap_or("")
+    );
+    assert!(heard > 100 && heard < 500, "{heard} frames heard");
+    assert!(
+        got.iter().all(|n| *n >= first_in_view),
+        "a frame decoded from below the horizon: {got:?}"
+    );
+    assert!(
+        got.len() > heard / 2 && got.len() < heard,
+        "{} of {heard} frames heard decoded: the SNR should cost some, not most",
+        got.len()
+    );
+}

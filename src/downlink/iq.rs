@@ -57,6 +57,8 @@ pub const MAX_SAMPLE_RATE_HZ: f64 = 50e6;
 const SHAPE_STEPS: usize = 256;
 /// Input samples the demodulator processes at a time (bounds its scratch buffers).
 const BLOCK: usize = 1 << 14;
+/// Samples the mixer's oscillator table covers.
+const MIX_BLOCK: usize = 1024;
 /// Inputs are clamped to this magnitude per component before the CIC filter's integers.
 const CIC_INPUT_LIMIT: f32 = 8.0;
 /// Fixed-point bits of a CIC input: 2^19 · 8 · 1024⁴ < 2^63.
@@ -604,6 +606,8 @@ pub struct IqDemodulator {
     /// Mixer step, rad per sample (0: the sonde is at the centre already).
     mix_step: f64,
     mix_phase: f64,
+    /// The oscillator over one block from phase 0: `exp(i·mix_step·k)`.
+    mix_table: Vec<Iq>,
     cic: Option<Cic>,
     anti_alias: Option<FirDecimator>,
     channel: FirDecimator,
@@ -660,6 +664,12 @@ impl IqDemodulator {
             params,
             mix_step: -TAU * params.offset_hz / fs,
             mix_phase: 0.0,
+            mix_table: (0..MIX_BLOCK)
+                .map(|k| {
+                    let (s, c) = (-TAU * params.offset_hz / fs * k as f64).sin_cos();
+                    Iq::new(c as f32, s as f32)
+                })
+                .collect(),
             cic: (cic_factor > 1).then(|| Cic::new(cic_factor)),
             anti_alias,
             channel,
@@ -715,18 +725,19 @@ impl IqDemodulator {
         let mut current: &[Iq] = block;
         if self.mix_step != 0.0 {
             mixed.clear();
-            // A rotating phasor, re-synchronised with the exact phase every 1024 samples.
-            for chunk in current.chunks(1024) {
+            // The oscillator of a block is its exact starting phasor times a table: no
+            // sample waits for the one before (a rotating phasor would chain them all).
+            for chunk in current.chunks(self.mix_table.len()) {
                 let (s, c) = self.mix_phase.sin_cos();
-                let mut lo = num_complex::Complex::<f64>::new(c, s);
-                let (ds, dc) = self.mix_step.sin_cos();
-                let step = num_complex::Complex::<f64>::new(dc, ds);
-                for z in chunk {
-                    let l = Iq::new(lo.re as f32, lo.im as f32);
-                    mixed.push(z * l);
-                    lo *= step;
-                }
-                self.mix_phase = (self.mix_phase + self.mix_step * chunk.len() as f64) % TAU;
+                let start = Iq::new(c as f32, s as f32);
+                mixed.extend(
+                    chunk
+                        .iter()
+                        .zip(&self.mix_table)
+                        .map(|(z, t)| z * (start * t)),
+                );
+                self.mix_phase =
+                    (self.mix_phase + self.mix_step * chunk.len() as f64).rem_euclid(TAU);
             }
             current = mixed;
         }

@@ -108,6 +108,11 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
     {
         anyhow::bail!("{flag}: only for --format iq");
     }
+    anyhow::ensure!(
+        args.format != FrameFormat::Iq || args.noise == 0.0,
+        "--noise {}: wav only; IQ takes its noise from --snr DB or the station's link budget",
+        args.noise
+    );
     if let Some(snr) = args.snr {
         anyhow::ensure!(!snr.is_nan(), "--snr {snr}: expected a number of dB");
     }

@@ -1109,6 +1109,31 @@ mod tests {
     }
 
     #[test]
+    fn fractional_samples_per_period_carry_over_at_any_rate() {
+        let p = IqParams {
+            sample_rate_hz: 100_000.3,
+            offset_hz: 3_000.0,
+            ..IqParams::default()
+        };
+        let mut m = IqModulator::new(p, 2).unwrap();
+        let mut out = Vec::new();
+        let sent: Vec<Vec<u8>> = (0..3).map(frame).collect();
+        for (k, f) in sent.iter().enumerate() {
+            m.push_frame(Some(f), 25.0, &mut out);
+            assert_eq!(
+                out.len() as u64,
+                (100_000.3 * (k + 1) as f64).round() as u64
+            );
+        }
+        assert_eq!(m.samples_emitted(), 300_001);
+        let got: Vec<Vec<u8>> = demodulate_iq(&out, &p)
+            .into_iter()
+            .map(|f| f.bytes)
+            .collect();
+        assert_eq!(got, sent);
+    }
+
+    #[test]
     fn a_signal_outside_the_sampled_band_is_named() {
         let p = IqParams {
             offset_hz: 22_000.0,

@@ -446,14 +446,14 @@ impl IqModulator {
                 self.noise_words.resize(8 * chunk.len(), 0);
                 self.rng.fill_bytes(&mut self.noise_words);
                 for (z, w) in chunk.iter_mut().zip(self.noise_words.chunks_exact(8)) {
-                    let [a, b, c, d, e, f, g, h] = *w else {
-                        unreachable!("chunks of 8")
-                    };
-                    let sum = |p: u8, q: u8, r: u8, s: u8| {
-                        (u32::from(p) + u32::from(q) + u32::from(r) + u32::from(s)) as f32 - 510.0
-                    };
-                    z.re += scale * sum(a, b, c, d);
-                    z.im += scale * sum(e, f, g, h);
+                    let w = u64::from_le_bytes(w.try_into().expect("chunks of 8"));
+                    // Byte pairs summed in 16-bit lanes at once, then the lanes: bytes 0–3
+                    // make I, bytes 4–7 Q.
+                    const BYTES: u64 = 0x00FF_00FF_00FF_00FF;
+                    let pairs = (w & BYTES) + ((w >> 8) & BYTES);
+                    let lane = |k: u32| ((pairs >> (16 * k)) & 0xFFFF) as i32;
+                    z.re += scale * (lane(0) + lane(1) - 510) as f32;
+                    z.im += scale * (lane(2) + lane(3) - 510) as f32;
                 }
             }
         }

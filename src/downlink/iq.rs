@@ -57,6 +57,8 @@ pub const MAX_SAMPLE_RATE_HZ: f64 = 50e6;
 const SHAPE_STEPS: usize = 256;
 /// Input samples the demodulator processes at a time (bounds its scratch buffers).
 const BLOCK: usize = 1 << 14;
+/// Samples the mixer's oscillator table covers.
+const MIX_BLOCK: usize = 1024;
 /// Inputs are clamped to this magnitude per component before the CIC filter's integers.
 const CIC_INPUT_LIMIT: f32 = 8.0;
 /// Fixed-point bits of a CIC input: 2^19 · 8 · 1024⁴ < 2^63.
@@ -444,14 +446,14 @@ impl IqModulator {
                 self.noise_words.resize(8 * chunk.len(), 0);
                 self.rng.fill_bytes(&mut self.noise_words);
                 for (z, w) in chunk.iter_mut().zip(self.noise_words.chunks_exact(8)) {
-                    let [a, b, c, d, e, f, g, h] = *w else {
-                        unreachable!("chunks of 8")
-                    };
-                    let sum = |p: u8, q: u8, r: u8, s: u8| {
-                        (u32::from(p) + u32::from(q) + u32::from(r) + u32::from(s)) as f32 - 510.0
-                    };
-                    z.re += scale * sum(a, b, c, d);
-                    z.im += scale * sum(e, f, g, h);
+                    let w = u64::from_le_bytes(w.try_into().expect("chunks of 8"));
+                    // Byte pairs summed in 16-bit lanes at once, then the lanes: bytes 0–3
+                    // make I, bytes 4–7 Q.
+                    const BYTES: u64 = 0x00FF_00FF_00FF_00FF;
+                    let pairs = (w & BYTES) + ((w >> 8) & BYTES);
+                    let lane = |k: u32| ((pairs >> (16 * k)) & 0xFFFF) as i32;
+                    z.re += scale * (lane(0) + lane(1) - 510) as f32;
+                    z.im += scale * (lane(2) + lane(3) - 510) as f32;
                 }
             }
         }
@@ -604,6 +606,8 @@ pub struct IqDemodulator {
     /// Mixer step, rad per sample (0: the sonde is at the centre already).
     mix_step: f64,
     mix_phase: f64,
+    /// The oscillator over one block from phase 0: `exp(i·mix_step·k)`.
+    mix_table: Vec<Iq>,
     cic: Option<Cic>,
     anti_alias: Option<FirDecimator>,
     channel: FirDecimator,
@@ -660,6 +664,12 @@ impl IqDemodulator {
             params,
             mix_step: -TAU * params.offset_hz / fs,
             mix_phase: 0.0,
+            mix_table: (0..MIX_BLOCK)
+                .map(|k| {
+                    let (s, c) = (-TAU * params.offset_hz / fs * k as f64).sin_cos();
+                    Iq::new(c as f32, s as f32)
+                })
+                .collect(),
             cic: (cic_factor > 1).then(|| Cic::new(cic_factor)),
             anti_alias,
             channel,
@@ -715,18 +725,19 @@ impl IqDemodulator {
         let mut current: &[Iq] = block;
         if self.mix_step != 0.0 {
             mixed.clear();
-            // A rotating phasor, re-synchronised with the exact phase every 1024 samples.
-            for chunk in current.chunks(1024) {
+            // The oscillator of a block is its exact starting phasor times a table: no
+            // sample waits for the one before (a rotating phasor would chain them all).
+            for chunk in current.chunks(self.mix_table.len()) {
                 let (s, c) = self.mix_phase.sin_cos();
-                let mut lo = num_complex::Complex::<f64>::new(c, s);
-                let (ds, dc) = self.mix_step.sin_cos();
-                let step = num_complex::Complex::<f64>::new(dc, ds);
-                for z in chunk {
-                    let l = Iq::new(lo.re as f32, lo.im as f32);
-                    mixed.push(z * l);
-                    lo *= step;
-                }
-                self.mix_phase = (self.mix_phase + self.mix_step * chunk.len() as f64) % TAU;
+                let start = Iq::new(c as f32, s as f32);
+                mixed.extend(
+                    chunk
+                        .iter()
+                        .zip(&self.mix_table)
+                        .map(|(z, t)| z * (start * t)),
+                );
+                self.mix_phase =
+                    (self.mix_phase + self.mix_step * chunk.len() as f64).rem_euclid(TAU);
             }
             current = mixed;
         }
@@ -1095,6 +1106,31 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn fractional_samples_per_period_carry_over_at_any_rate() {
+        let p = IqParams {
+            sample_rate_hz: 100_000.3,
+            offset_hz: 3_000.0,
+            ..IqParams::default()
+        };
+        let mut m = IqModulator::new(p, 2).unwrap();
+        let mut out = Vec::new();
+        let sent: Vec<Vec<u8>> = (0..3).map(frame).collect();
+        for (k, f) in sent.iter().enumerate() {
+            m.push_frame(Some(f), 25.0, &mut out);
+            assert_eq!(
+                out.len() as u64,
+                (100_000.3 * (k + 1) as f64).round() as u64
+            );
+        }
+        assert_eq!(m.samples_emitted(), 300_001);
+        let got: Vec<Vec<u8>> = demodulate_iq(&out, &p)
+            .into_iter()
+            .map(|f| f.bytes)
+            .collect();
+        assert_eq!(got, sent);
     }
 
     #[test]

@@ -181,6 +181,8 @@ async fn node_heap_over_a_flight(
             ..ZenohOptions::default()
         }),
         keep_running_after_landing: false,
+        spyserver: None,
+        spy_feed: None,
     };
     let shutdown = tokio_util::sync::CancellationToken::new();
     let node = tokio::spawn(run(loaded, twin, options, shutdown));

@@ -34,5 +34,6 @@ mod scene_frames;
 mod soak;
 mod solver_order;
 mod solver_tables;
+mod spyserver;
 mod twin_downlink;
 mod zenoh_router;

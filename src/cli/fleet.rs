@@ -100,6 +100,7 @@ pub fn run(args: RunArgs, ros: RosArgs, path: &Path) -> anyhow::Result<ExitCode>
             })
             .transpose()?,
         domain_id: prepared[0].2.domain_id,
+        spyserver: super::run::spyserver_options(&args, first),
     };
     let first_launch_ns = prepared
         .iter()
@@ -134,6 +135,8 @@ pub fn run(args: RunArgs, ros: RosArgs, path: &Path) -> anyhow::Result<ExitCode>
                 dds: None,
                 zenoh: None,
                 keep_running_after_landing: c.node.keep_running_after_landing,
+                spyserver: None,
+                spy_feed: None,
             };
             FleetMember {
                 loaded,

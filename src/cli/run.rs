@@ -50,6 +50,11 @@ pub struct RunArgs {
     /// default: a router on 7447 if one answers, else listen on 7447).
     #[arg(long, value_name = "PORT")]
     pub zenoh_port: Option<u16>,
+    /// Serve the Airspy SpyServer protocol on 127.0.0.1: live IQ and spectrum of the band
+    /// around the sonde for a ground station's radio chain (port: PORT, else the config's
+    /// downlink.spyserver.port, 5555).
+    #[arg(long, value_name = "PORT", num_args = 0..=1, require_equals = true)]
+    pub spyserver: Option<Option<u16>>,
     /// Override a launch-config key, e.g. --set flight.solver.dt_s=0.05 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -80,6 +85,19 @@ pub fn load_config(args: &RunArgs, ros: &RosArgs, node_fqn: &str) -> anyhow::Res
             }
         }
     }
+}
+
+/// The SpyServer `run` starts: on with `--spyserver` or `downlink.spyserver.enabled`, tuned by
+/// default to the sonde's frequency.
+pub fn spyserver_options(
+    args: &RunArgs,
+    c: &crate::config::LaunchConfig,
+) -> Option<crate::output::spyserver::SpyServerOptions> {
+    let key = &c.downlink.spyserver;
+    (key.enabled || args.spyserver.is_some()).then(|| crate::output::spyserver::SpyServerOptions {
+        port: args.spyserver.flatten().unwrap_or(key.port),
+        default_centre_hz: c.downlink.tx_frequency_mhz * 1e6,
+    })
 }
 
 /// Runs `sondetwin run`.
@@ -164,6 +182,8 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
         dds,
         zenoh,
         keep_running_after_landing: c.node.keep_running_after_landing,
+        spyserver: spyserver_options(&args, c),
+        spy_feed: None,
     };
     tracing::info!(
         "flying {} at speed {speed} ({}), topics under {}",

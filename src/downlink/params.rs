@@ -191,6 +191,26 @@ pub struct UdpOutputs {
     pub station: String,
 }
 
+/// The Airspy SpyServer (`crate::output::spyserver`): live IQ and spectrum of the band around
+/// the sonde for a ground station's radio chain, on 127.0.0.1 only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpyServerParams {
+    /// Serve it (default `false`; `run --spyserver` switches it on).
+    pub enabled: bool,
+    /// TCP port on 127.0.0.1 (default `5555`, the clients' default; 0: any free port, logged).
+    pub port: u16,
+}
+
+impl Default for SpyServerParams {
+    fn default() -> Self {
+        SpyServerParams {
+            enabled: false,
+            port: 5555,
+        }
+    }
+}
+
 /// A [`UdpOutput`] as written in a config: each key may be left out and keeps the feed's own
 /// default (the two feeds differ in their default address, so a struct-level default cannot
 /// give it).
@@ -300,6 +320,8 @@ pub struct DownlinkParams {
     pub seed: Option<u64>,
     /// Ground-station feeds.
     pub udp: UdpOutputs,
+    /// The SpyServer for a station's radio chain (default off).
+    pub spyserver: SpyServerParams,
     /// How long the sonde goes on transmitting after it has landed, s (default `300.0`; the
     /// flight ends then).
     pub after_landing_s: f64,
@@ -326,6 +348,7 @@ impl Default for DownlinkParams {
             ptu: PtuParams::default(),
             seed: None,
             udp: UdpOutputs::default(),
+            spyserver: SpyServerParams::default(),
             after_landing_s: 300.0,
             frame_time: FrameTime::default(),
         }

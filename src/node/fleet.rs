@@ -37,6 +37,8 @@ pub struct FleetTransports {
     pub dds: Option<DdsOptions>,
     /// Its ROS domain.
     pub domain_id: u16,
+    /// The one SpyServer, if on: every sonde on its air at its own frequency.
+    pub spyserver: Option<crate::output::spyserver::SpyServerOptions>,
 }
 
 /// Flies every member until each ends or `shutdown` is cancelled; the summaries come back in
@@ -62,8 +64,21 @@ pub async fn run_fleet(
         .as_ref()
         .map(|d| DdsTransport::context(shared.domain_id, d))
         .transpose()?;
+    let spyserver = match &shared.spyserver {
+        Some(o) => {
+            let server = crate::output::spyserver::SpyServer::start(o).await?;
+            if let Some(m) = members.first() {
+                super::run::warn_spyserver_pacing(m.options.speed);
+            }
+            Some(server)
+        }
+        None => None,
+    };
     let mut tasks = Vec::new();
-    for (k, m) in members.into_iter().enumerate() {
+    for (k, mut m) in members.into_iter().enumerate() {
+        if let Some(server) = &spyserver {
+            m.options.spy_feed = Some((server.feed(), k as u32));
+        }
         let identity = m.options.identity.clone();
         let mut transports = Transports::default();
         if let Some((s, r)) = &session {
@@ -114,6 +129,9 @@ pub async fn run_fleet(
         tracing::warn!("fleet: closing the zenoh session: {e}");
     }
     drop(context);
+    if let Some(server) = spyserver {
+        server.close().await;
+    }
     match first_error {
         Some(e) => Err(e),
         None => Ok(summaries),

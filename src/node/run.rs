@@ -39,6 +39,7 @@ use super::topics::{MessageSink, Topic, emit};
 use crate::config::Loaded;
 use crate::downlink::decoder::Rs41Decoder;
 use crate::msg::{RosMessage, WindField};
+use crate::output::spyserver::{AirFrame, SpyFeed, SpyServer, SpyServerOptions};
 use crate::output::udp::GroundStationFeeds;
 use crate::record::{RecordHandle, Recorder, RecorderOptions};
 use crate::transport::dds::{DdsOptions, DdsTransport};
@@ -72,6 +73,11 @@ pub struct RunOptions {
     pub zenoh: Option<ZenohOptions>,
     /// Keep the node up after the flight has ended (after landing) until a signal.
     pub keep_running_after_landing: bool,
+    /// A SpyServer to start with this node ([`run`]), if any.
+    pub spyserver: Option<SpyServerOptions>,
+    /// A running SpyServer to put this node's frames on the air of, and the sonde's index in
+    /// it ([`run`] sets it from `spyserver`; a fleet shares one server among its sondes).
+    pub spy_feed: Option<(SpyFeed, u32)>,
 }
 
 /// What a run did.
@@ -152,8 +158,38 @@ pub async fn run(
     options: RunOptions,
     shutdown: CancellationToken,
 ) -> anyhow::Result<NodeSummary> {
+    let mut options = options;
     let transports = open_transports(&options).await?;
-    run_on(loaded, twin, options, transports, shutdown).await
+    let server = match &options.spyserver {
+        Some(o) => {
+            let server = SpyServer::start(o).await?;
+            warn_spyserver_pacing(options.speed);
+            options.spy_feed = Some((server.feed(), 0));
+            Some(server)
+        }
+        None => None,
+    };
+    let summary = run_on(loaded, twin, options, transports, shutdown).await;
+    if let Some(s) = server {
+        s.close().await;
+    }
+    summary
+}
+
+/// Says what a SpyServer client gets when the flight is not paced at real time.
+pub fn warn_spyserver_pacing(speed: Speed) {
+    match speed {
+        Speed::Factor(x) if x == 1.0 => {}
+        Speed::Factor(x) => tracing::warn!(
+            "spyserver: at speed {x} each simulated second is still one second of samples, so \
+             IQ arrives {x}x faster than its sample rate (a client reading a pipe keeps up; \
+             one pacing itself by the wall clock loses blocks)"
+        ),
+        Speed::Max => tracing::warn!(
+            "spyserver: at --speed max IQ arrives as fast as the flight runs; slow clients lose \
+             their oldest blocks"
+        ),
+    }
 }
 
 /// Opens the node's own Zenoh session and DDS participant as `options` say.
@@ -315,6 +351,15 @@ pub async fn run_on(
     let stations = link.as_ref().map_or(0, |l| l.stations().count());
     let mut tallies = vec![crate::link::StationTally::default(); stations];
     let mut station_decoders = vec![Rs41Decoder::new(); stations];
+    // The SpyServer's SNR is the first station's, in that station's receiver bandwidth.
+    let spy_bandwidth_hz = link
+        .as_ref()
+        .and_then(|l| l.stations().next().map(|s| s.bandwidth_hz))
+        .unwrap_or(10_000.0);
+    let air = (
+        loaded.config.downlink.tx_frequency_mhz * 1e6,
+        spy_bandwidth_hz,
+    );
     let mut lateness = super::lateness::LatenessHistogram::default();
     let mut drops = DropReport::default();
     let mut status = super::status::Status::default();
@@ -331,7 +376,12 @@ pub async fn run_on(
                         sink.frames += 1;
                         // With ground stations the feeds carry what the first one heard.
                         let heard = match link.as_mut() {
-                            None => Some(f.frame.bytes.clone()),
+                            None => {
+                                if let Some(feed) = &options.spy_feed {
+                                    put_on_air(feed, &f.frame.bytes, true, None, air);
+                                }
+                                Some(f.frame.bytes.clone())
+                            }
                             Some(l) => {
                                 let got = l.receive(&f.frame.bytes, f.truth.position_enu_m);
                                 for ((g, tally), dec) in
@@ -346,6 +396,14 @@ pub async fn run_on(
                                     tally.count(f.t_s, g, ok);
                                 }
                                 let first = &got[0];
+                                if let Some(feed) = &options.spy_feed {
+                                    let in_view = !matches!(
+                                        first.reception,
+                                        crate::link::Reception::NotInView
+                                    );
+                                    let snr = Some(first.budget.snr_db);
+                                    put_on_air(feed, &f.frame.bytes, in_view, snr, air);
+                                }
                                 feeds.set_snr_db(
                                     Some(first.budget.snr_db).filter(|s| s.is_finite()),
                                 );
@@ -460,6 +518,25 @@ pub async fn run_on(
         lateness_p50_s: lateness.quantile(0.5),
         lateness_p99_s: lateness.quantile(0.99),
     })
+}
+
+/// Puts a frame on the SpyServer's air: the clean on-air bytes (the band's noise makes the
+/// errors a station gets), or only noise when the station cannot hear the sonde at all.
+/// `air` is the sonde's frequency and the first station's receiver bandwidth, Hz.
+fn put_on_air(
+    (feed, sonde): &(SpyFeed, u32),
+    frame: &[u8],
+    in_view: bool,
+    snr_db: Option<f64>,
+    (frequency_hz, bandwidth_hz): (f64, f64),
+) {
+    feed.send(AirFrame {
+        sonde: *sonde,
+        frequency_hz,
+        on_air: in_view.then(|| crate::downlink::scramble::scrambled(frame).into()),
+        snr_db,
+        bandwidth_hz,
+    });
 }
 
 fn advertise_all(t: &mut Transports) -> anyhow::Result<()> {

@@ -122,6 +122,9 @@ pub struct ServerStats {
 pub struct SpyServer {
     addr: SocketAddr,
     feed: SpyFeed,
+    /// Ends the accept loop (and with it its sender of frames).
+    stop_accepting: CancellationToken,
+    /// Cuts every client at once, whatever it still had to get.
     stop: CancellationToken,
     tasks: TaskTracker,
     stats: Arc<ServerStats>,
@@ -140,12 +143,14 @@ impl SpyServer {
         let (frames, _) = broadcast::channel(FRAME_QUEUE_DEPTH);
         let feed = SpyFeed { frames };
         let stop = CancellationToken::new();
+        let stop_accepting = CancellationToken::new();
         let tasks = TaskTracker::new();
         let stats = Arc::new(ServerStats::default());
         let defaults = ClientSettings::new(options.default_centre_hz);
         tasks.spawn(accept_loop(
             listener,
             feed.clone(),
+            stop_accepting.clone(),
             stop.clone(),
             tasks.clone(),
             stats.clone(),
@@ -159,6 +164,7 @@ impl SpyServer {
         Ok(SpyServer {
             addr,
             feed,
+            stop_accepting,
             stop,
             tasks,
             stats,
@@ -180,16 +186,21 @@ impl SpyServer {
         &self.stats
     }
 
-    /// Disconnects every client and stops listening, within 1 s.
+    /// Stops listening, lets every client get the blocks of the frames already sent, then
+    /// disconnects them: within 2 s, after which they are cut.
     pub async fn close(self) {
-        self.stop.cancel();
-        self.tasks.close();
+        // The last senders of frames go: each client's thread finishes what is queued, then
+        // its writer sends what is left and closes.
+        self.stop_accepting.cancel();
         drop(self.feed);
-        if tokio::time::timeout(Duration::from_secs(1), self.tasks.wait())
+        self.tasks.close();
+        if tokio::time::timeout(Duration::from_secs(2), self.tasks.wait())
             .await
             .is_err()
         {
-            tracing::warn!("spyserver: clients took over 1 s to close; going on");
+            tracing::warn!("spyserver: clients took over 2 s to finish; cutting them");
+            self.stop.cancel();
+            let _ = tokio::time::timeout(Duration::from_secs(1), self.tasks.wait()).await;
         }
         let s = &self.stats;
         tracing::info!(
@@ -205,6 +216,7 @@ impl SpyServer {
 async fn accept_loop(
     listener: TcpListener,
     feed: SpyFeed,
+    stop_accepting: CancellationToken,
     stop: CancellationToken,
     tasks: TaskTracker,
     stats: Arc<ServerStats>,
@@ -212,7 +224,7 @@ async fn accept_loop(
 ) {
     loop {
         let accepted = tokio::select! {
-            _ = stop.cancelled() => break,
+            _ = stop_accepting.cancelled() => break,
             a = listener.accept() => a,
         };
         match accepted {
@@ -503,7 +515,11 @@ async fn serve_client(
         );
         std::thread::Builder::new()
             .name(format!("spyserver-{id}"))
-            .spawn(move || synthesise(id, frames, &settings, &outbox, &done, &stats))
+            .spawn(move || {
+                synthesise(id, frames, &settings, &outbox, &done, &stats);
+                // Nothing more will come: the writer sends what is left, then ends.
+                outbox.close();
+            })
     };
     if let Err(e) = synth {
         tracing::warn!("spyserver: client {id}: cannot start its synthesis thread: {e}");
@@ -538,7 +554,6 @@ async fn serve_client(
         }
     };
     done.cancel();
-    outbox.close();
     let _ = writer.await;
     let dropped = outbox.inner.lock().unwrap().dropped;
     let name = settings.lock().unwrap().name.clone();

@@ -179,7 +179,7 @@ pub async fn run(
 /// Says what a SpyServer client gets when the flight is not paced at real time.
 pub fn warn_spyserver_pacing(speed: Speed) {
     match speed {
-        Speed::Factor(x) if x == 1.0 => {}
+        Speed::Factor(1.0) => {}
         Speed::Factor(x) => tracing::warn!(
             "spyserver: at speed {x} each simulated second is still one second of samples, so \
              IQ arrives {x}x faster than its sample rate (a client reading a pipe keeps up; \

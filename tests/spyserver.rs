@@ -191,6 +191,8 @@ struct Tuning {
     fft_pixels: u32,
     /// Vanish (drop the socket without a word) after this many IQ blocks.
     vanish_after: Option<usize>,
+    /// Keep every IQ sample.
+    keep_samples: bool,
 }
 
 /// What one client got.
@@ -204,6 +206,7 @@ struct Got {
     fft_peak_hz: Vec<f64>,
     frames: Vec<Vec<u8>>,
     first_frame_after_s: Option<f64>,
+    samples: Vec<Iq>,
 }
 
 /// Connects, negotiates as the public clients do, streams and demodulates live.
@@ -264,6 +267,9 @@ fn listen(port: u16, t: Tuning) -> Got {
                 let samples = iq_of(m.kind, &m.body);
                 got.iq_samples += samples.len();
                 got.iq_blocks += 1;
+                if t.keep_samples {
+                    got.samples.extend_from_slice(&samples);
+                }
                 buffer.extend(samples);
                 // Live: demodulate two periods at a time, keeping one of overlap so a frame
                 // across the cut is whole in the next window.
@@ -299,6 +305,23 @@ fn listen(port: u16, t: Tuning) -> Got {
         t.name
     );
     got
+}
+
+/// Runs the default flight with `args` and the SpyServer on `port`, recording to `rec`.
+fn node(port: u16, rec: &Path, args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .arg("run")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml"))
+        .args(["--no-dds", "--zenoh-port", &free_port().to_string()])
+        .args(["--record", rec.to_str().unwrap()])
+        .arg(format!("--spyserver={port}"))
+        .args(WITHOUT_FLUCTUATIONS)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
 fn recorded_frames(path: &Path) -> Vec<Vec<u8>> {
@@ -347,6 +370,7 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         fft_stage: 3,
         fft_pixels: 1024,
         vanish_after: None,
+        keep_samples: false,
     };
     let b = Tuning {
         name: "test-b (96 kHz float)",
@@ -357,6 +381,7 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         fft_stage: 0,
         fft_pixels: 16_384,
         vanish_after: None,
+        keep_samples: false,
     };
     let c = Tuning {
         name: "test-c (768 kHz uint8, vanishes)",
@@ -367,6 +392,7 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         fft_stage: 2,
         fft_pixels: 512,
         vanish_after: Some(30),
+        keep_samples: false,
     };
     let clients: Vec<_> = [a, b, c]
         .into_iter()
@@ -469,4 +495,107 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         stderr.contains(&format!("({}) left", c.name)),
         "the server saw the third client go\n{stderr}"
     );
+}
+
+#[test]
+fn spyserver_iq_carries_the_links_snr_over_one_noise_floor_and_still_decodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("run.mcap");
+    let port = free_port();
+    let summaries = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    summaries
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let summary_addr = summaries.local_addr().unwrap();
+    // A station 10 km north with a poor receiver (noise figure 20 dB): about 30 dB of SNR,
+    // under the SpyServer's 40 dB ceiling, so the level is the link's own.
+    let station = "link.stations=[{name: north, latitude_deg: 60.9008, longitude_deg: 23.498, \
+                   altitude_m: 104.0, noise_figure_db: 20.0}]";
+    let summary_key = format!("downlink.udp.payload_summary.address={summary_addr}");
+    let node = node(
+        port,
+        &rec,
+        &[
+            "--speed",
+            "2",
+            "--duration",
+            "12",
+            "--set",
+            station,
+            "--set",
+            &summary_key,
+        ],
+    );
+    let sonde = SONDE_HZ as u32;
+    let t = Tuning {
+        name: "test-snr (48 kHz int16)",
+        iq_format: FORMAT_INT16,
+        iq_centre_hz: sonde - 10_000,
+        iq_stage: 6,
+        fft_centre_hz: sonde,
+        fft_stage: 4,
+        fft_pixels: 2048,
+        vanish_after: None,
+        keep_samples: true,
+    };
+    let client = std::thread::spawn(move || listen(port, t));
+    let mut snr = Vec::new();
+    let mut buf = [0u8; 2048];
+    while !client.is_finished() {
+        if let Ok(n) = summaries.recv(&mut buf) {
+            let v: serde_json::Value = serde_json::from_slice(&buf[..n]).unwrap();
+            snr.push(v["snr"].as_f64().expect("summaries carry the link's snr"));
+        }
+    }
+    let got = client.join().unwrap();
+    let out = node.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    snr.sort_by(f64::total_cmp);
+    let link_snr = snr[snr.len() / 2];
+    // The carrier alone, after each burst: mixed to 0 Hz it is a constant plus the noise.
+    let rate = got.rate_hz;
+    let period = rate as usize;
+    let w = -2.0 * std::f64::consts::PI * 10_000.0 / rate;
+    let mut measured = Vec::new();
+    for p in 0..got.samples.len() / period {
+        let k0 = p * period + (0.7 * rate) as usize;
+        let k1 = p * period + (0.95 * rate) as usize;
+        let y: Vec<num_complex::Complex<f64>> = (k0..k1)
+            .map(|k| {
+                let s = got.samples[k];
+                num_complex::Complex::new(f64::from(s.re), f64::from(s.im))
+                    * num_complex::Complex::from_polar(1.0, w * k as f64)
+            })
+            .collect();
+        let mean = y.iter().sum::<num_complex::Complex<f64>>() / y.len() as f64;
+        let var = y.iter().map(|v| (v - mean).norm_sqr()).sum::<f64>() / y.len() as f64;
+        // SNR in the station's 10 kHz: carrier power over the noise density times 10 kHz.
+        measured.push(10.0 * (mean.norm_sqr() / (var / rate * 10_000.0)).log10());
+    }
+    measured.sort_by(f64::total_cmp);
+    let iq_snr = measured[measured.len() / 2];
+    let recorded = recorded_frames(&rec);
+    println!(
+        "link SNR {link_snr:.1} dB (median of {} summaries), IQ carrier-to-noise {iq_snr:.1} dB \
+         in 10 kHz over {} periods, {} of {} frames decoded",
+        snr.len(),
+        measured.len(),
+        got.frames.len(),
+        recorded.len()
+    );
+    assert!(
+        (25.0..40.0).contains(&link_snr),
+        "the station was meant to hear about 30 dB: {link_snr:.1}"
+    );
+    assert!(
+        (iq_snr - link_snr).abs() < 1.0,
+        "the IQ's SNR {iq_snr:.1} dB is not the link's {link_snr:.1} dB"
+    );
+    assert!(!got.frames.is_empty() && got.frames.len() + 3 >= recorded.len());
+    for f in &got.frames {
+        let mut b = f.clone();
+        sondetwin::downlink::scramble::xor_mask(&mut b);
+        assert!(recorded.contains(&b), "a decoded frame is not the flight's");
+    }
 }

@@ -193,6 +193,8 @@ struct Tuning {
     vanish_after: Option<usize>,
     /// Keep every IQ sample.
     keep_samples: bool,
+    /// Read nothing for this long after streaming starts (a client that stalls).
+    stall: Option<Duration>,
 }
 
 /// What one client got.
@@ -234,6 +236,9 @@ fn listen(port: u16, t: Tuning) -> Got {
     c.set(SET_IQ_DECIM, t.iq_stage);
     c.set(SET_GAIN, 12);
     c.set(SET_ENABLED, 1);
+    if let Some(d) = t.stall {
+        std::thread::sleep(d);
+    }
     let params = IqParams {
         sample_rate_hz: rate_hz,
         offset_hz: SONDE_HZ - f64::from(t.iq_centre_hz),
@@ -371,6 +376,7 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         fft_pixels: 1024,
         vanish_after: None,
         keep_samples: false,
+        stall: None,
     };
     let b = Tuning {
         name: "test-b (96 kHz float)",
@@ -382,6 +388,7 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         fft_pixels: 16_384,
         vanish_after: None,
         keep_samples: false,
+        stall: None,
     };
     let c = Tuning {
         name: "test-c (768 kHz uint8, vanishes)",
@@ -393,8 +400,21 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         fft_pixels: 512,
         vanish_after: Some(30),
         keep_samples: false,
+        stall: None,
     };
-    let clients: Vec<_> = [a, b, c]
+    let d = Tuning {
+        name: "test-d (768 kHz float, stalls 6 s)",
+        iq_format: FORMAT_FLOAT,
+        iq_centre_hz: sonde,
+        iq_stage: 2,
+        fft_centre_hz: sonde,
+        fft_stage: 6,
+        fft_pixels: 256,
+        vanish_after: None,
+        keep_samples: false,
+        stall: Some(Duration::from_secs(6)),
+    };
+    let clients: Vec<_> = [a, b, c, d]
         .into_iter()
         .map(|t| std::thread::spawn(move || listen(port, t)))
         .collect();
@@ -410,7 +430,7 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         duration_s + 1,
         "the flight sent every frame"
     );
-    for (t, g) in [a, b, c].iter().zip(&got) {
+    for (t, g) in [a, b, c, d].iter().zip(&got) {
         println!(
             "{}: {:.0} Hz, {} IQ samples in {} blocks, {} sequence gaps, {} FFT lines (peak at {:.0} Hz), \
              {} frames decoded, the first {:.1} s after connecting",
@@ -486,6 +506,9 @@ fn spyserver_two_clients_at_two_rates_decode_the_flight_live_and_one_vanishing_d
         );
         assert_eq!(on_air.len(), periods, "{}: one frame per period", t.name);
     }
+    // 6 s of 768 kHz float is 37 MB: past its socket and its outbox the stalled client lost
+    // its oldest blocks, and says so by the gaps in the sequence numbers.
+    assert!(got[3].sequence_gaps > 0, "the stalled client lost nothing?");
     let vanished = &got[2];
     assert_eq!(
         vanished.iq_blocks, 30,
@@ -537,6 +560,7 @@ fn spyserver_iq_carries_the_links_snr_over_one_noise_floor_and_still_decodes() {
         fft_pixels: 2048,
         vanish_after: None,
         keep_samples: true,
+        stall: None,
     };
     let client = std::thread::spawn(move || listen(port, t));
     let mut snr = Vec::new();

@@ -623,3 +623,106 @@ fn spyserver_iq_carries_the_links_snr_over_one_noise_floor_and_still_decodes() {
         assert!(recorded.contains(&b), "a decoded frame is not the flight's");
     }
 }
+
+#[test]
+fn spyserver_a_fleets_sondes_share_one_air_each_decoded_at_its_own_frequency() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let launch = chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true);
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");
+    let sondes = [
+        ("/fleet/a", "S3000001", 402.47e6),
+        ("/fleet/b", "S3000002", 402.53e6),
+    ];
+    let mut yaml = format!("fleet:\n  base: {}\n  sondes:\n", base.display());
+    for (k, (ns, serial, f)) in sondes.iter().enumerate() {
+        yaml.push_str(&format!(
+            "    - {{namespace: {ns}, serial: {serial}, frequency_mhz: {}, seed: {}, \
+             launch_time: \"{launch}\"}}\n",
+            f / 1e6,
+            10 + k
+        ));
+    }
+    let fleet = dir.path().join("fleet.yaml");
+    std::fs::write(&fleet, yaml).unwrap();
+    let node = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .current_dir(dir.path())
+        .arg("run")
+        .arg(&fleet)
+        .args(["--speed", "2", "--duration", "10", "--no-dds"])
+        .args(["--zenoh-port", &free_port().to_string()])
+        .arg(format!("--spyserver={port}"))
+        .args(WITHOUT_FLUCTUATIONS)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // One receiver at 96 kHz between the two: each sonde 30 kHz off its centre.
+    let t = Tuning {
+        name: "test-fleet (96 kHz int16)",
+        iq_format: FORMAT_INT16,
+        iq_centre_hz: 402_500_000,
+        iq_stage: 5,
+        fft_centre_hz: 402_500_000,
+        fft_stage: 4,
+        fft_pixels: 1024,
+        vanish_after: None,
+        keep_samples: true,
+        stall: None,
+    };
+    let got = listen(port, t);
+    let out = node.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let runs: Vec<_> = std::fs::read_dir(dir.path().join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    for (ns, serial, f) in sondes {
+        let file = runs
+            .iter()
+            .find(|p| p.file_name().unwrap().to_string_lossy().contains(serial))
+            .unwrap_or_else(|| panic!("no recording of {ns} among {runs:?}"));
+        let bytes = std::fs::read(file).unwrap();
+        let topic = format!("{ns}/downlink");
+        let recorded: Vec<Vec<u8>> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .filter_map(|m| m.ok())
+            .filter(|m| m.channel.topic == topic)
+            .map(|m| Rs41Frame::from_cdr(&m.data).unwrap().data)
+            .collect();
+        let params = IqParams {
+            sample_rate_hz: got.rate_hz,
+            offset_hz: f - f64::from(t.iq_centre_hz),
+            ..IqParams::default()
+        };
+        let decoded: Vec<Vec<u8>> = demodulate_iq(&got.samples, &params)
+            .into_iter()
+            .map(|d| {
+                let mut b = d.bytes;
+                sondetwin::downlink::scramble::xor_mask(&mut b);
+                b
+            })
+            .collect();
+        let theirs = decoded.iter().filter(|d| recorded.contains(d)).count();
+        println!(
+            "{ns} at {:.2} MHz: {} frames decoded at its offset {:+.0} Hz, {theirs} of them its \
+             own, {} recorded",
+            f / 1e6,
+            decoded.len(),
+            params.offset_hz,
+            recorded.len()
+        );
+        assert_eq!(
+            theirs,
+            decoded.len(),
+            "{ns}: frames of the other sonde got through"
+        );
+        assert!(
+            theirs + 2 >= recorded.len(),
+            "{ns}: {theirs} of {}",
+            recorded.len()
+        );
+    }
+}

@@ -577,34 +577,33 @@ fn spyserver_iq_carries_the_links_snr_over_one_noise_floor_and_still_decodes() {
     assert!(out.status.success(), "{stderr}");
     snr.sort_by(f64::total_cmp);
     let link_snr = snr[snr.len() / 2];
-    // The carrier alone, after each burst: mixed to 0 Hz it is a constant plus the noise.
+    // The second- and fourth-moment estimator: for a constant envelope S in complex Gaussian
+    // noise N, M2 = S + N and M4 = S² + 4SN + 2N², so S = √(2·M2² − M4). FSK keeps its
+    // envelope, so every sample counts, whatever the bits.
     let rate = got.rate_hz;
-    let period = rate as usize;
-    let w = -2.0 * std::f64::consts::PI * 10_000.0 / rate;
-    let mut measured = Vec::new();
-    for p in 0..got.samples.len() / period {
-        let k0 = p * period + (0.7 * rate) as usize;
-        let k1 = p * period + (0.95 * rate) as usize;
-        let y: Vec<num_complex::Complex<f64>> = (k0..k1)
-            .map(|k| {
-                let s = got.samples[k];
-                num_complex::Complex::new(f64::from(s.re), f64::from(s.im))
-                    * num_complex::Complex::from_polar(1.0, w * k as f64)
-            })
-            .collect();
-        let mean = y.iter().sum::<num_complex::Complex<f64>>() / y.len() as f64;
-        let var = y.iter().map(|v| (v - mean).norm_sqr()).sum::<f64>() / y.len() as f64;
-        // SNR in the station's 10 kHz: carrier power over the noise density times 10 kHz.
-        measured.push(10.0 * (mean.norm_sqr() / (var / rate * 10_000.0)).log10());
-    }
-    measured.sort_by(f64::total_cmp);
-    let iq_snr = measured[measured.len() / 2];
+    let n = got.samples.len() as f64;
+    let m2 = got
+        .samples
+        .iter()
+        .map(|s| f64::from(s.norm_sqr()))
+        .sum::<f64>()
+        / n;
+    let m4 = got
+        .samples
+        .iter()
+        .map(|s| f64::from(s.norm_sqr()).powi(2))
+        .sum::<f64>()
+        / n;
+    let carrier = (2.0 * m2 * m2 - m4).sqrt();
+    let noise = m2 - carrier;
+    // SNR in the station's 10 kHz: carrier power over the noise density times 10 kHz.
+    let iq_snr = 10.0 * (carrier / (noise / rate * 10_000.0)).log10();
     let recorded = recorded_frames(&rec);
     println!(
         "link SNR {link_snr:.1} dB (median of {} summaries), IQ carrier-to-noise {iq_snr:.1} dB \
-         in 10 kHz over {} periods, {} of {} frames decoded",
+         in 10 kHz over {:.1} s of samples, {} of {} frames decoded",
         snr.len(),
-        measured.len(),
+        n / rate,
         got.frames.len(),
         recorded.len()
     );

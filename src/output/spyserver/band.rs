@@ -488,7 +488,7 @@ mod tests {
         let mut lines = Vec::new();
         s.push(&frame(0, 402.5e6, Some(20.0)), &mut lines);
         assert_eq!(lines.len(), LINES_PER_PERIOD);
-        // The last line is past the burst: the carrier alone.
+        // The last line is past the burst: only the idle signal.
         let line = &lines[LINES_PER_PERIOD - 1];
         assert_eq!(line.len(), 1000);
         let (peak_px, peak) = line.iter().enumerate().max_by_key(|(_, v)| **v).unwrap();

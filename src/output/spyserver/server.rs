@@ -764,4 +764,149 @@ mod tests {
         assert_eq!(inner.replies.len(), 1);
         assert_eq!(inner.blocks.front().unwrap()[0], 3, "the newest two stay");
     }
+
+    /// What `ss_iq` and `ss_power` (the public command-line clients) send, in their order,
+    /// and what they then rely on: `ss_iq -f 402500000 -s 48000` picks the smallest rate at
+    /// or above 48 kHz among maximum/2^s (an exact stage here, so no resampling) after first
+    /// setting stage 5; `ss_power` streams FFT+IQ, asks for 32768 pixels at stage 0 and puts
+    /// pixel i at centre − 0.4·rate + i·0.8·rate/pixels.
+    mod public_clients {
+        use std::io::{Read, Write};
+        use std::net::{SocketAddr, TcpStream};
+        use std::time::Duration;
+
+        use super::super::*;
+        use crate::output::spyserver::protocol::{Command, MessageHeader, encode_command};
+
+        fn send(s: &mut TcpStream, c: Command) {
+            s.write_all(&encode_command(&c)).unwrap();
+        }
+
+        fn set(s: &mut TcpStream, setting: u32, value: u32) {
+            send(s, Command::SetSetting { setting, value });
+        }
+
+        fn next(s: &mut TcpStream) -> (MessageHeader, Vec<u8>) {
+            let mut h = [0u8; MESSAGE_HEADER_LEN];
+            s.read_exact(&mut h).unwrap();
+            let h = MessageHeader::decode(&h);
+            let mut body = vec![0; h.body_len as usize];
+            s.read_exact(&mut body).unwrap();
+            (h, body)
+        }
+
+        fn hello(addr: SocketAddr) -> (TcpStream, DeviceInfo) {
+            let mut s = TcpStream::connect(addr).unwrap();
+            s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+            send(
+                &mut s,
+                Command::Hello {
+                    version: protocol::PROTOCOL_VERSION,
+                    name: "gr-osmosdr".into(),
+                },
+            );
+            let (h, body) = next(&mut s);
+            assert_eq!(h.message_type, message::DEVICE_INFO);
+            let (h, _) = next(&mut s);
+            assert_eq!(h.message_type, message::CLIENT_SYNC);
+            (s, DeviceInfo::decode(&body).unwrap())
+        }
+
+        fn ss_iq(addr: SocketAddr) -> (u32, usize) {
+            let (mut s, d) = hello(addr);
+            set(&mut s, setting::STREAMING_MODE, stream::IQ);
+            set(&mut s, setting::IQ_DIGITAL_GAIN, 0);
+            set(&mut s, setting::IQ_FORMAT, format::INT16);
+            let stage = (0..d.decimation_stage_count)
+                .filter(|i| d.maximum_sample_rate >> i >= 48_000)
+                .max()
+                .unwrap();
+            assert_eq!(d.maximum_sample_rate >> stage, 48_000, "an exact match");
+            set(&mut s, setting::IQ_DECIMATION, 5);
+            set(&mut s, setting::IQ_FORMAT, format::INT16);
+            set(&mut s, setting::IQ_FREQUENCY, 402_500_000);
+            set(&mut s, setting::IQ_FORMAT, format::INT16);
+            set(&mut s, setting::IQ_DECIMATION, stage);
+            set(&mut s, setting::IQ_FORMAT, format::INT16);
+            set(&mut s, setting::GAIN, 20);
+            set(&mut s, setting::STREAMING_ENABLED, 1);
+            let mut samples = 0;
+            while samples < 48_000 {
+                let (h, body) = next(&mut s);
+                if h.message_type == message::INT16_IQ {
+                    samples += body.len() / 4;
+                }
+            }
+            (d.maximum_sample_rate >> stage, samples)
+        }
+
+        fn ss_power(addr: SocketAddr) -> f64 {
+            let (mut s, d) = hello(addr);
+            let bins = 32_768;
+            set(&mut s, setting::STREAMING_MODE, stream::IQ | stream::FFT);
+            set(&mut s, setting::FFT_DISPLAY_PIXELS, bins);
+            set(&mut s, setting::FFT_DB_OFFSET, 0);
+            set(&mut s, setting::FFT_DB_RANGE, 0x7F);
+            set(&mut s, setting::IQ_DIGITAL_GAIN, 0);
+            set(&mut s, setting::FFT_FORMAT, format::UINT8);
+            set(&mut s, setting::IQ_FORMAT, format::INT16);
+            set(&mut s, setting::FFT_DECIMATION, 5);
+            set(&mut s, setting::FFT_FREQUENCY, 401_525_000);
+            set(&mut s, setting::IQ_FREQUENCY, 401_525_000);
+            set(&mut s, setting::FFT_DECIMATION, 0);
+            set(&mut s, setting::GAIN, 20);
+            set(&mut s, setting::STREAMING_ENABLED, 1);
+            let mut sums = vec![0u64; bins as usize];
+            let mut lines = 0;
+            while lines < 10 {
+                let (h, body) = next(&mut s);
+                if h.message_type == message::UINT8_FFT {
+                    assert_eq!(body.len(), bins as usize);
+                    for (a, v) in sums.iter_mut().zip(&body) {
+                        *a += u64::from(*v);
+                    }
+                    lines += 1;
+                }
+            }
+            let rate = f64::from(d.maximum_sample_rate);
+            let step = rate * 0.8 / f64::from(bins);
+            let (peak, _) = sums.iter().enumerate().max_by_key(|(_, v)| **v).unwrap();
+            401_525_000.0 - rate * 0.4 + step * peak as f64
+        }
+
+        #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+        async fn ss_iq_gets_48_khz_and_ss_power_sees_the_sonde_where_it_is() {
+            let server = SpyServer::start(&SpyServerOptions {
+                port: 0,
+                default_centre_hz: 402.5e6,
+            })
+            .await
+            .unwrap();
+            let addr = server.local_addr();
+            let iq = tokio::task::spawn_blocking(move || ss_iq(addr));
+            let power = tokio::task::spawn_blocking(move || ss_power(addr));
+            let feed = server.feed();
+            let on_air: std::sync::Arc<[u8]> = vec![0x55u8; 320].into();
+            let started = std::time::Instant::now();
+            while !(iq.is_finished() && power.is_finished()) {
+                assert!(
+                    started.elapsed() < Duration::from_secs(30),
+                    "the clients hang"
+                );
+                feed.send(AirFrame {
+                    sonde: 0,
+                    frequency_hz: 402.5e6,
+                    on_air: Some(on_air.clone()),
+                    snr_db: Some(20.0),
+                    bandwidth_hz: 10_000.0,
+                });
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+            let (rate, samples) = iq.await.unwrap();
+            let peak_hz = power.await.unwrap();
+            println!("ss_iq: {samples} samples at {rate} Hz; ss_power: peak at {peak_hz:.0} Hz");
+            assert!((peak_hz - 402.5e6).abs() < 3_000.0, "{peak_hz}");
+            server.close().await;
+        }
+    }
 }

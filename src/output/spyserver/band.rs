@@ -9,8 +9,8 @@
 //! [`MAX_AMPLITUDE`] (a receiver's gain keeps its strongest signal below clipping: about 40 dB
 //! in 10 kHz). Without a radio link there is no noise and every sonde has
 //! [`NO_LINK_AMPLITUDE`]. Each sonde has its own modulator (noise-free, at its own offset from
-//! the centre); their sum plus the one noise is the band. A sonde outside ±rate/2 of the
-//! centre is not in the band.
+//! the centre); their sum plus the one noise is the band. A sonde whose signal (offset ±
+//! (deviation + baud)) does not fit inside ±rate/2 of the centre is not in the band.
 //!
 //! # Time
 //! One frame is one frame period of samples. Sondes of a fleet send their frames separately,
@@ -409,7 +409,7 @@ mod tests {
 
     #[test]
     fn a_frame_period_is_one_second_of_samples_at_the_clients_rate() {
-        for rate in [12_000.0, 48_000.0, 96_000.0, 768_000.0] {
+        for rate in [24_000.0, 48_000.0, 96_000.0, 768_000.0] {
             let mut band = BandIq::new(rate, 402.499e6, 1);
             let mut out = Vec::new();
             band.push(&frame(0, 402.5e6, None), &mut out);

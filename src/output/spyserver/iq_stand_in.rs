@@ -101,13 +101,13 @@ impl IqModulator {
         check(
             "sample_rate_hz",
             params.sample_rate_hz,
-            params.sample_rate_hz >= 2.0 * params.baud,
-            "must be at least twice the baud",
+            params.sample_rate_hz >= 4.0 * params.baud,
+            "must be at least 4 samples per bit",
         )?;
         check(
             "offset_hz",
             params.offset_hz,
-            params.offset_hz.abs() + params.deviation_hz + params.baud / 2.0
+            params.offset_hz.abs() + params.deviation_hz + params.baud
                 <= params.sample_rate_hz / 2.0,
             "the signal must fit inside ±sample_rate/2",
         )?;

@@ -45,14 +45,15 @@ pub const DEFAULT_IQ_DECIMATION: u32 = 6;
 pub const DEFAULT_DISPLAY_PIXELS: u32 = 1024;
 
 /// The simulated device: an Airspy-class receiver sampling 3.072 MS/s (48 kHz × 64, so the
-/// 48 kHz ground stations ask for is a decimation stage and needs no resampling), nine
-/// decimation stages down to 12 kHz, 80 % of each rate usable.
+/// 48 kHz ground stations ask for is a decimation stage and needs no resampling), eight
+/// decimation stages down to 24 kHz (the IQ modulator needs 4 samples a bit), 80 % of each
+/// rate usable.
 pub const DEVICE: DeviceInfo = DeviceInfo {
     device_type: protocol::device::AIRSPY_ONE,
     serial: 0x5354_5749,
     maximum_sample_rate: 3_072_000,
     maximum_bandwidth: 2_457_600,
-    decimation_stage_count: 9,
+    decimation_stage_count: 8,
     gain_stage_count: 22,
     maximum_gain_index: 21,
     minimum_frequency: 24_000_000,
@@ -729,7 +730,7 @@ mod tests {
         assert_eq!(stage_rate_hz(DEFAULT_IQ_DECIMATION), 48_000.0);
         assert_eq!(stage_rate_hz(5), 96_000.0);
         assert_eq!(stage_rate_hz(0), 3_072_000.0);
-        assert_eq!(stage_rate_hz(DEVICE.decimation_stage_count - 1), 12_000.0);
+        assert_eq!(stage_rate_hz(DEVICE.decimation_stage_count - 1), 24_000.0);
         assert_eq!(
             f64::from(DEVICE.maximum_bandwidth),
             0.8 * f64::from(DEVICE.maximum_sample_rate)
@@ -741,8 +742,8 @@ mod tests {
         let mut s = ClientSettings::new(402.5e6);
         assert_eq!(s.apply(setting::IQ_FREQUENCY, 401_000_000), Ok(true));
         assert_eq!(s.iq_frequency, 401_000_000);
-        let e = s.apply(setting::IQ_DECIMATION, 9).unwrap_err();
-        assert!(e.contains("0..9"), "{e}");
+        let e = s.apply(setting::IQ_DECIMATION, 8).unwrap_err();
+        assert!(e.contains("0..8"), "{e}");
         assert_eq!(s.iq_decimation, DEFAULT_IQ_DECIMATION);
         assert!(s.apply(setting::IQ_FORMAT, format::INT24).is_err());
         assert_eq!(s.apply(setting::IQ_FORMAT, format::UINT8), Ok(false));

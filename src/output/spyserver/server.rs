@@ -766,6 +766,52 @@ mod tests {
         assert_eq!(inner.blocks.front().unwrap()[0], 3, "the newest two stay");
     }
 
+    #[test]
+    fn a_client_frames_behind_loses_the_oldest_and_its_sequence_numbers_say_how_many_blocks() {
+        let (tx, rx) = broadcast::channel(FRAME_QUEUE_DEPTH);
+        let frame = Arc::new(AirFrame {
+            sonde: 0,
+            frequency_hz: 402.5e6,
+            on_air: Some(vec![0x55u8; 320].into()),
+            snr_db: None,
+            bandwidth_hz: 10_000.0,
+        });
+        // 20 frames before the client's thread reads one: 12 are gone.
+        for _ in 0..20 {
+            tx.send(frame.clone()).unwrap();
+        }
+        drop(tx);
+        let mut settings = ClientSettings::new(402.5e6);
+        settings.streaming = true;
+        let (settings, outbox, stats) = (
+            Mutex::new(settings),
+            Outbox::default(),
+            ServerStats::default(),
+        );
+        synthesise(1, rx, &settings, &outbox, &CancellationToken::new(), &stats);
+        let blocks = &outbox.inner.lock().unwrap().blocks;
+        let seq: Vec<u32> = blocks
+            .iter()
+            .map(|m| protocol::MessageHeader::decode(m[..MESSAGE_HEADER_LEN].try_into().unwrap()))
+            .map(|h| h.sequence)
+            .collect();
+        // 48 kHz: three blocks a period. 12 periods were lost before the thread read; of the
+        // 8 made, the outbox (nobody drains it here) keeps the newest two periods' worth.
+        let per_period = 48_000usize.div_ceil(IQ_BLOCK_SAMPLES) as u32;
+        let last = 20 * per_period - 1;
+        assert_eq!(
+            *seq.last().unwrap(),
+            last,
+            "every block lost still took its number"
+        );
+        assert!(seq.windows(2).all(|w| w[1] == w[0] + 1), "{seq:?}");
+        assert!(seq[0] >= 12 * per_period && seq.len() <= 2 * per_period as usize);
+        assert_eq!(
+            stats.dropped_blocks.load(Ordering::Relaxed),
+            u64::from(last + 1) - seq.len() as u64
+        );
+    }
+
     /// What `ss_iq` and `ss_power` (the public command-line clients) send, in their order,
     /// and what they then rely on: `ss_iq -f 402500000 -s 48000` picks the smallest rate at
     /// or above 48 kHz among maximum/2^s (an exact stage here, so no resampling) after first

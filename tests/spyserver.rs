@@ -10,8 +10,8 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use sondetwin::downlink::iq::{Iq, IqParams, demodulate_iq};
 use sondetwin::msg::{RosMessage, Rs41Frame};
-use sondetwin::output::spyserver::iq::{Iq, IqParams, demodulate_iq};
 
 use crate::interop_peers::{WITHOUT_FLUCTUATIONS, free_port};
 

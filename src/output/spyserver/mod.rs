@@ -14,12 +14,11 @@
 //! behind and loses its oldest blocks.
 
 pub mod band;
-pub mod iq_stand_in;
 pub mod protocol;
 pub mod server;
 
-/// The IQ modulator: the stand-in until `downlink::iq` lands.
-pub use iq_stand_in as iq;
+/// The IQ modulator each sonde's signal comes from.
+pub use crate::downlink::iq;
 
 pub use band::AirFrame;
 pub use server::{SpyFeed, SpyServer, SpyServerError, SpyServerOptions};

@@ -161,8 +161,8 @@ fn iq_of(kind: u32, body: &[u8]) -> Vec<Iq> {
             .chunks_exact(2)
             .map(|c| {
                 Iq::new(
-                    (f32::from(c[0]) - 128.0) / 127.0,
-                    (f32::from(c[1]) - 128.0) / 127.0,
+                    (f32::from(c[0]) - 127.5) / 127.5,
+                    (f32::from(c[1]) - 127.5) / 127.5,
                 )
             })
             .collect(),

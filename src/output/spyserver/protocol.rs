@@ -460,67 +460,42 @@ pub fn iq_sample_bytes(iq_format: u32) -> usize {
 }
 
 /// IQ samples (full scale 1.0; beyond it they clip) as the body of an IQ message of
-/// `iq_format`: interleaved I, Q. Unserved formats give 16-bit.
+/// `iq_format`: interleaved I, Q, in [`super::iq`]'s byte forms (unsigned bytes with zero at
+/// 127.5 as `rtl_sdr` writes them, signed 16-bit little-endian) or 32-bit floats. Unserved
+/// formats give 16-bit.
 pub fn encode_iq(iq_format: u32, samples: &[Iq], out: &mut Vec<u8>) {
-    out.reserve(samples.len() * iq_sample_bytes(iq_format));
     match iq_format {
-        format::UINT8 => {
-            for s in samples {
-                for v in [s.re, s.im] {
-                    out.push((128.0 + 127.0 * v.clamp(-1.0, 1.0)).round() as u8);
-                }
-            }
-        }
+        format::UINT8 => super::iq::iq_to_u8(samples, out),
         format::FLOAT => {
+            out.reserve(8 * samples.len());
             for s in samples {
                 out.extend_from_slice(&s.re.to_le_bytes());
                 out.extend_from_slice(&s.im.to_le_bytes());
             }
         }
-        _ => {
-            for s in samples {
-                for v in [s.re, s.im] {
-                    let q = (f32::from(i16::MAX) * v.clamp(-1.0, 1.0)).round() as i16;
-                    out.extend_from_slice(&q.to_le_bytes());
-                }
-            }
-        }
+        _ => super::iq::iq_to_s16le(samples, out),
     }
 }
 
 /// The samples of an IQ message body (the inverse of [`encode_iq`], full scale 1.0).
 pub fn decode_iq(message_type: u32, body: &[u8]) -> Vec<Iq> {
+    let mut out = Vec::new();
     match message_type {
-        message::UINT8_IQ => body
-            .chunks_exact(2)
-            .map(|c| {
-                Iq::new(
-                    (f32::from(c[0]) - 128.0) / 127.0,
-                    (f32::from(c[1]) - 128.0) / 127.0,
-                )
-            })
-            .collect(),
-        message::FLOAT_IQ => body
-            .chunks_exact(8)
-            .map(|c| {
-                Iq::new(
-                    f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
-                    f32::from_le_bytes([c[4], c[5], c[6], c[7]]),
-                )
-            })
-            .collect(),
-        message::INT16_IQ => body
-            .chunks_exact(4)
-            .map(|c| {
-                let s = f32::from(i16::MAX);
-                Iq::new(
-                    f32::from(i16::from_le_bytes([c[0], c[1]])) / s,
-                    f32::from(i16::from_le_bytes([c[2], c[3]])) / s,
-                )
-            })
-            .collect(),
-        _ => Vec::new(),
+        message::UINT8_IQ => {
+            super::iq::iq_from_u8(body, &mut out);
+        }
+        message::INT16_IQ => {
+            super::iq::iq_from_s16le(body, &mut out);
+        }
+        message::FLOAT_IQ => out.extend(body.chunks_exact(8).map(|c| {
+            Iq::new(
+                f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
+                f32::from_le_bytes([c[4], c[5], c[6], c[7]]),
+            )
+        })),
+        _ => {}
     }
+    out
 }
 
 fn u32_at(bytes: &[u8], at: usize) -> u32 {
@@ -685,7 +660,7 @@ mod tests {
         }
         let mut body = Vec::new();
         encode_iq(format::INT16, &[Iq::new(2.0, -2.0)], &mut body);
-        assert_eq!(body, [0xFF, 0x7F, 0x01, 0x80], "clipped to ±32767");
+        assert_eq!(body, [0xFF, 0x7F, 0x00, 0x80], "clipped to the 16-bit range");
         assert_eq!(iq_message_type(format::INT24), None);
     }
 }

@@ -660,7 +660,11 @@ mod tests {
         }
         let mut body = Vec::new();
         encode_iq(format::INT16, &[Iq::new(2.0, -2.0)], &mut body);
-        assert_eq!(body, [0xFF, 0x7F, 0x00, 0x80], "clipped to the 16-bit range");
+        assert_eq!(
+            body,
+            [0xFF, 0x7F, 0x00, 0x80],
+            "clipped to the 16-bit range"
+        );
         assert_eq!(iq_message_type(format::INT24), None);
     }
 }

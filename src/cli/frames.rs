@@ -12,7 +12,7 @@ use crate::config;
 use crate::downlink::formats::{BitEncoding, frame_second_bits, rawhex_line, xorhex_line};
 use crate::downlink::fsk::{FskParams, modulate, write_wav};
 use crate::downlink::iq::{IqModulator, IqParams, IqSampleType, REFERENCE_BANDWIDTH_HZ};
-use crate::link::{Link, Reception, StationTally};
+use crate::link::{Reception, StationTally};
 use crate::twin::Output;
 
 /// `--bit-encoding` values.
@@ -117,42 +117,28 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
         anyhow::ensure!(!snr.is_nan(), "--snr {snr}: expected a number of dB");
     }
     let mut twin = super::simulate::build_twin(&loaded, super::simulate::now_unix_s())?;
-    let c = &loaded.config;
-    let site = crate::downlink::gps::Geodetic {
-        lat_deg: c.launch.latitude_deg,
-        lon_deg: c.launch.longitude_deg,
-        alt_m: c.launch.altitude_m,
+    // The twin computes each station's reception; `frames` keeps the chosen one's.
+    let stations = &loaded.config.link.stations;
+    let names: Vec<&str> = stations.iter().map(|s| s.name.as_str()).collect();
+    let station = match (names.is_empty(), &args.station) {
+        (true, Some(name)) => anyhow::bail!("--station {name}: the config has no link.stations"),
+        (true, None) => None,
+        (false, name) => Some(match name {
+            Some(n) => names.iter().position(|s| s == n).with_context(|| {
+                format!("--station {n}: not in link.stations ({})", names.join(", "))
+            })?,
+            None => 0,
+        }),
     };
-    let mut link = Link::new(&c.link, site, c.downlink.tx_frequency_mhz * 1e6, c.seed);
-    let station = match (&link, &args.station) {
-        (None, Some(name)) => anyhow::bail!("--station {name}: the config has no link.stations"),
-        (None, None) => None,
-        (Some(l), name) => {
-            let names: Vec<&str> = l.stations().map(|s| s.name.as_str()).collect();
-            let i = match name {
-                Some(n) => names.iter().position(|s| s == n).with_context(|| {
-                    format!("--station {n}: not in link.stations ({})", names.join(", "))
-                })?,
-                None => 0,
-            };
-            Some(i)
-        }
-    };
-    let mut tallies =
-        vec![StationTally::default(); link.as_ref().map_or(0, |l| l.stations().count())];
-    // A station's SNR is in its own bandwidth; the IQ's noise is set in the reference one.
-    let l_bandwidth: Vec<f64> = link
-        .as_ref()
-        .map(|l| l.stations().map(|s| s.bandwidth_hz).collect())
-        .unwrap_or_default();
-    let mut decoders = vec![crate::downlink::decoder::Rs41Decoder::new(); tallies.len()];
-    if let (Some(l), Some(_)) = (&link, args.snr) {
-        let names: Vec<&str> = l.stations().map(|s| s.name.as_str()).collect();
+    if let (false, Some(_)) = (names.is_empty(), args.snr) {
         anyhow::bail!(
             "--snr: the SNR comes from link.stations ({}) here; leave --snr out, or fly without stations",
             names.join(", ")
         );
     }
+    let mut tallies = vec![StationTally::default(); names.len()];
+    // A station's SNR is in its own bandwidth; the IQ's noise is set in the reference one.
+    let bandwidths: Vec<f64> = stations.iter().map(|s| s.bandwidth_hz).collect();
     let mut frames = Vec::new();
     // What the IQ carries: every frame's clean on-air bytes, with its SNR in the reference
     // bandwidth (−∞: not heard); the noise, not the link's byte errors, corrupts it.
@@ -167,58 +153,43 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
             let Output::Frame(f) = o else {
                 return Ok(());
             };
-            let Some(link) = link.as_mut() else {
+            let Some(i) = station else {
                 frames.push(f.frame.bytes.clone());
                 air.push((f.frame.on_air(), fixed_snr));
                 return Ok(());
             };
-            for (i, got) in link
-                .receive(&f.frame.bytes, f.truth.position_enu_m)
-                .into_iter()
-                .enumerate()
-            {
-                let heard = match &got.reception {
-                    Reception::Heard { on_air, .. } => Some(on_air.clone()),
-                    Reception::NotInView => None,
-                };
-                let decoded = heard
-                    .as_ref()
-                    .is_some_and(|b| decoders[i].decode_on_air(b).is_ok());
-                tallies[i].count(f.t_s, &got, decoded);
-                if Some(i) == station {
-                    let snr = match got.reception {
-                        Reception::NotInView => f64::NEG_INFINITY,
-                        Reception::Heard { .. } => {
-                            let bandwidth = l_bandwidth[i];
-                            got.budget.snr_db + 10.0 * (bandwidth / REFERENCE_BANDWIDTH_HZ).log10()
-                        }
-                    };
-                    air.push((f.frame.on_air(), snr));
+            for (got, tally) in f.link.iter().zip(&mut tallies) {
+                tally.count(f.t_s, got, got.decoded);
+            }
+            let got = &f.link[i];
+            let snr = match got.reception {
+                Reception::NotInView => f64::NEG_INFINITY,
+                Reception::Heard { .. } => {
+                    got.budget.snr_db + 10.0 * (bandwidths[i] / REFERENCE_BANDWIDTH_HZ).log10()
                 }
-                if Some(i) == station && decoded {
-                    let mut bytes = heard.expect("decoded frames were heard");
-                    crate::downlink::scramble::xor_mask(&mut bytes);
-                    frames.push(bytes);
-                }
+            };
+            air.push((f.frame.on_air(), snr));
+            if let (Reception::Heard { on_air, .. }, true) = (&got.reception, got.decoded) {
+                let mut bytes = on_air.clone();
+                crate::downlink::scramble::xor_mask(&mut bytes);
+                frames.push(bytes);
             }
             Ok(())
         },
     )?;
-    if let Some(l) = &link {
-        for (s, t) in l.stations().zip(&tallies) {
-            eprintln!(
-                "station {}: {} frames clean, {} repaired by Reed-Solomon, {} lost ({} undecodable, {} below the horizon){}",
-                s.name,
-                t.clean,
-                t.repaired,
-                t.lost(),
-                t.undecodable,
-                t.not_in_view,
-                t.lost_since_t_s
-                    .map(|t| format!("; lost the sonde at t = {t:.0} s"))
-                    .unwrap_or_default()
-            );
-        }
+    for (name, t) in names.iter().zip(&tallies) {
+        eprintln!(
+            "station {}: {} frames clean, {} repaired by Reed-Solomon, {} lost ({} undecodable, {} below the horizon){}",
+            name,
+            t.clean,
+            t.repaired,
+            t.lost(),
+            t.undecodable,
+            t.not_in_view,
+            t.lost_since_t_s
+                .map(|t| format!("; lost the sonde at t = {t:.0} s"))
+                .unwrap_or_default()
+        );
     }
     let file = std::fs::File::create(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;

@@ -1191,3 +1191,59 @@ fn the_topics_carry_the_link_and_inspect_reports_each_stations_loss() {
     assert!(lines[1].contains("301 frames lost of 301 (301 below the horizon"));
     println!("{}", lines.join("\n"));
 }
+
+/// `frames --format wav` with a station holds what that station received, on the flight's
+/// clock: one frame period per frame, the frames with the link's byte errors, noise where it
+/// heard nothing; decoding the audio gives the frames the station decoded.
+#[test]
+fn wav_frames_carry_what_the_station_received_on_the_flights_clock() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut yaml = std::fs::read_to_string(default_config()).unwrap();
+    yaml.push_str(
+        "    link:\n      stations:\n\
+         \x20       - {name: deaf, latitude_deg: 60.8108, longitude_deg: 23.498, altitude_m: 104.0, \
+         noise_figure_db: 62.0}\n",
+    );
+    let cfg = dir.path().join("deaf.yaml");
+    std::fs::write(&cfg, yaml).unwrap();
+    let wav = dir.path().join("deaf.wav");
+    let mut args = vec![
+        "frames",
+        cfg.to_str().unwrap(),
+        "--format",
+        "wav",
+        "--out",
+        wav.to_str().unwrap(),
+        "--duration",
+        "300",
+    ];
+    args.extend(crate::interop_peers::WITHOUT_FLUCTUATIONS);
+    let o = sondetwin(&args);
+    let report = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{report}");
+    // "station deaf: C frames clean, R repaired by Reed-Solomon, …"
+    let line = report
+        .lines()
+        .find(|l| l.starts_with("station deaf:"))
+        .unwrap_or_else(|| panic!("{report}"));
+    let number_before = |label: &str| -> usize {
+        let head = &line[..line.find(label).unwrap()];
+        head.split_whitespace().last().unwrap().parse().unwrap()
+    };
+    let decoded_by_station = number_before(" frames clean") + number_before(" repaired");
+    let (samples, rate) =
+        sondetwin::downlink::fsk::read_wav(std::fs::File::open(&wav).unwrap()).unwrap();
+    assert_eq!(
+        samples.len(),
+        301 * rate as usize,
+        "one frame period per frame"
+    );
+    let out = sondetwin(&["decode", "--format", "wav", wav.to_str().unwrap()]);
+    let decoded_from_audio = String::from_utf8_lossy(&out.stdout).lines().count();
+    println!(
+        "{line}\naudio: {} s, {decoded_from_audio} frames decode from it",
+        samples.len() / rate as usize
+    );
+    assert!(decoded_by_station < 301);
+    assert_eq!(decoded_from_audio, decoded_by_station);
+}

@@ -10,7 +10,7 @@ use clap::Args;
 use super::{FrameFormat, IqSampleTypeArg};
 use crate::config;
 use crate::downlink::formats::{BitEncoding, frame_second_bits, rawhex_line, xorhex_line};
-use crate::downlink::fsk::{FskParams, modulate, write_wav};
+use crate::downlink::fsk::{FskModulator, FskParams, write_wav};
 use crate::downlink::iq::{IqModulator, IqParams, IqSampleType, REFERENCE_BANDWIDTH_HZ};
 use crate::link::{Reception, StationTally};
 use crate::twin::Output;
@@ -143,6 +143,10 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
     // What the IQ carries: every frame's clean on-air bytes, with its SNR in the reference
     // bandwidth (−∞: not heard); the noise, not the link's byte errors, corrupts it.
     let mut air: Vec<(Vec<u8>, f64)> = Vec::new();
+    // What the audio carries: each frame period's on-air bytes as the station received them
+    // (with the link's byte errors; undecodable ones too, as a receiver passes them on), or
+    // nothing below its horizon.
+    let mut heard_air: Vec<Option<Vec<u8>>> = Vec::new();
     let fixed_snr = args.snr.unwrap_or(f64::INFINITY);
     super::simulate::fly(
         &mut twin,
@@ -156,6 +160,7 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
             let Some(i) = station else {
                 frames.push(f.frame.bytes.clone());
                 air.push((f.frame.on_air(), fixed_snr));
+                heard_air.push(Some(f.frame.on_air()));
                 return Ok(());
             };
             for (got, tally) in f.link.iter().zip(&mut tallies) {
@@ -169,6 +174,10 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
                 }
             };
             air.push((f.frame.on_air(), snr));
+            heard_air.push(match &got.reception {
+                Reception::Heard { on_air, .. } => Some(on_air.clone()),
+                Reception::NotInView => None,
+            });
             if let (Reception::Heard { on_air, .. }, true) = (&got.reception, got.decoded) {
                 let mut bytes = on_air.clone();
                 crate::downlink::scramble::xor_mask(&mut bytes);
@@ -215,12 +224,25 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
                 noise_rms: args.noise,
                 ..FskParams::default()
             };
-            let on_air: Vec<Vec<u8>> = frames
-                .iter()
-                .map(|f| crate::downlink::scramble::scrambled(f))
-                .collect();
-            let samples = modulate(&on_air, &params, loaded.config.seed)?;
+            // One frame period per frame of the flight: a frame the station did not hear is
+            // a period of noise, so the audio keeps the flight's clock.
+            let mut m = FskModulator::new(params, loaded.config.seed)?;
+            let mut samples = Vec::new();
+            for heard in &heard_air {
+                samples.extend(match heard {
+                    Some(on_air) => m.modulate_frame(on_air)?,
+                    None => m.silent_period(),
+                });
+            }
             write_wav(&samples, params.sample_rate_hz, &mut w)?;
+            w.flush()?;
+            eprintln!(
+                "wrote {} s of audio ({} frames on the air) to {}",
+                heard_air.len(),
+                heard_air.iter().filter(|h| h.is_some()).count(),
+                args.out.display()
+            );
+            return Ok(ExitCode::SUCCESS);
         }
         FrameFormat::Iq => {
             let tx_mhz = loaded.config.downlink.tx_frequency_mhz;

@@ -266,6 +266,29 @@ impl FskModulator {
     }
 }
 
+impl FskModulator {
+    /// Audio of one frame period without the sonde (a frame the receiver did not hear): the
+    /// noise alone (silence when `noise_rms` is 0). Keeps the frame clock, so the next burst
+    /// starts at its own period.
+    pub fn silent_period(&mut self) -> Vec<i16> {
+        let p = self.params;
+        self.periods += 1;
+        let end = (self.periods as f64 * p.frame_period_s * p.sample_rate_hz as f64).round() as u64;
+        let n = (end - self.emitted) as usize;
+        self.emitted = end;
+        (0..n)
+            .map(|_| {
+                let s = if p.noise_rms > 0.0 {
+                    gaussian(&mut self.rng) * p.noise_rms * f64::from(i16::MAX)
+                } else {
+                    0.0
+                };
+                s.round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16
+            })
+            .collect()
+    }
+}
+
 /// Audio of `frames`, one per frame period, with noise seeded by `seed`.
 pub fn modulate<F: AsRef<[u8]>>(
     frames: &[F],

@@ -4,7 +4,8 @@
 use std::path::Path;
 use std::process::Command;
 
-fn sondetwin(args: &[&str]) -> std::process::Output {
+/// Runs the binary, failing the test with its stderr when it fails.
+pub fn sondetwin(args: &[&str]) -> std::process::Output {
     let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
         .args(args)
         .output()

@@ -1,24 +1,12 @@
 //! The flagging bench as a user runs it: `simulate` records a gusty launch, `flag` runs the
 //! baseline on the recorded downlink, `score` scores it against the recording's truth.
 
+use crate::cli_frames::sondetwin;
 use std::path::Path;
 use std::process::Command;
 
 use sondetwin::msg::{FrameTruth, RosMessage, Telemetry};
 use sondetwin::record::Recording;
-
-fn sondetwin(args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "sondetwin {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 fn decoded<M: RosMessage>(rec: &Recording, suffix: &str) -> Vec<M> {
     rec.iter()

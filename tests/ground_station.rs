@@ -10,20 +10,11 @@ use std::time::Duration;
 
 use serde_json::Value;
 
+use crate::cli_frames::sondetwin;
 use crate::interop_peers::free_port;
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_sondetwin")
-}
-
-fn sondetwin(args: &[&str]) -> std::process::Output {
-    let out = Command::new(bin()).args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "sondetwin {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 fn default_config() -> PathBuf {
@@ -421,6 +412,13 @@ fn twin_frames(overrides: &[&str], seconds: f64) -> Vec<sondetwin::twin::FrameSa
 /// Latitude of the station 10 km north of the default launch site.
 const NORTH_10_KM_LAT: f64 = 60.8108 + 10_000.0 / 111_200.0;
 
+/// A station at the launch site with a deaf receiver (noise figure 62 dB): it loses the
+/// sonde as it climbs away, after some 165 s.
+const DEAF: &str = "{name: deaf, latitude_deg: 60.8108, longitude_deg: 23.498, altitude_m: 104.0, \
+                    noise_figure_db: 62.0}";
+/// A station 400 km north of the launch: the sonde stays below its horizon.
+const FAR: &str = "{name: far, latitude_deg: 64.41, longitude_deg: 23.498, altitude_m: 100.0}";
+
 /// The whole default flight (ascent, burst, descent, landing) without the fluctuation
 /// models, heard by a station 10 km north of the launch with its antenna 10 m up: flown once,
 /// shared by the tests that need a whole flight.
@@ -428,21 +426,16 @@ fn whole_flight() -> &'static (Vec<sondetwin::twin::FrameSample>, Vec<[f64; 2]>)
     static FLIGHT: std::sync::OnceLock<(Vec<sondetwin::twin::FrameSample>, Vec<[f64; 2]>)> =
         std::sync::OnceLock::new();
     FLIGHT.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let mut yaml = std::fs::read_to_string(default_config()).unwrap();
-        yaml.push_str(&format!(
-            "    link:\n      stations:\n\
-             \x20       - {{name: north, latitude_deg: {NORTH_10_KM_LAT}, longitude_deg: 23.498, \
-             altitude_m: 104.0, antenna_height_m: 10.0}}\n"
-        ));
-        let cfg = dir.path().join("north.yaml");
-        std::fs::write(&cfg, yaml).unwrap();
-        let overrides: Vec<String> = crate::interop_peers::WITHOUT_FLUCTUATIONS
+        let mut overrides: Vec<String> = crate::interop_peers::WITHOUT_FLUCTUATIONS
             .iter()
             .filter(|s| **s != "--set")
             .map(|s| s.to_string())
             .collect();
-        let loaded = sondetwin::config::load(&cfg, &overrides).unwrap();
+        overrides.push(format!(
+            "link.stations=[{{name: north, latitude_deg: {NORTH_10_KM_LAT}, longitude_deg: 23.498, \
+             altitude_m: 104.0, antenna_height_m: 10.0}}]"
+        ));
+        let loaded = sondetwin::config::load(&default_config(), &overrides).unwrap();
         let mut twin = sondetwin::cli::simulate::build_twin(&loaded, now_unix_s()).unwrap();
         let mut frames = Vec::new();
         sondetwin::cli::simulate::fly(
@@ -850,7 +843,7 @@ fn a_station_10_km_from_launch_loses_the_descending_sonde_at_its_horizon() {
     let mut last_heard = None;
     for f in frames {
         let got = &f.link[0];
-        tally.count(f.t_s, got, got.decoded);
+        tally.count(f.t_s, got.outcome());
         if got.decoded {
             last_heard = Some(f);
         }
@@ -1118,15 +1111,8 @@ fn the_topics_carry_the_link_and_inspect_reports_each_stations_loss() {
     use sondetwin::msg::{FlightState, StationLink, Telemetry};
     use sondetwin::node::topics::Topic;
     let dir = tempfile::tempdir().unwrap();
-    let mut yaml = std::fs::read_to_string(default_config()).unwrap();
-    yaml.push_str(
-        "    link:\n      stations:\n\
-         \x20       - {name: deaf, latitude_deg: 60.8108, longitude_deg: 23.498, altitude_m: 104.0, \
-         noise_figure_db: 62.0}\n\
-         \x20       - {name: far, latitude_deg: 64.41, longitude_deg: 23.498, altitude_m: 100.0}\n",
-    );
-    let cfg = dir.path().join("stations.yaml");
-    std::fs::write(&cfg, yaml).unwrap();
+    let cfg = default_config();
+    let stations = format!("link.stations=[{DEAF}, {FAR}]");
     let rec = dir.path().join("stations.mcap");
     let mut args = vec![
         "simulate",
@@ -1135,6 +1121,8 @@ fn the_topics_carry_the_link_and_inspect_reports_each_stations_loss() {
         "300",
         "--out",
         rec.to_str().unwrap(),
+        "--set",
+        &stations,
     ];
     args.extend(crate::interop_peers::WITHOUT_FLUCTUATIONS);
     let o = sondetwin(&args);
@@ -1198,14 +1186,8 @@ fn the_topics_carry_the_link_and_inspect_reports_each_stations_loss() {
 #[test]
 fn wav_frames_carry_what_the_station_received_on_the_flights_clock() {
     let dir = tempfile::tempdir().unwrap();
-    let mut yaml = std::fs::read_to_string(default_config()).unwrap();
-    yaml.push_str(
-        "    link:\n      stations:\n\
-         \x20       - {name: deaf, latitude_deg: 60.8108, longitude_deg: 23.498, altitude_m: 104.0, \
-         noise_figure_db: 62.0}\n",
-    );
-    let cfg = dir.path().join("deaf.yaml");
-    std::fs::write(&cfg, yaml).unwrap();
+    let cfg = default_config();
+    let stations = format!("link.stations=[{DEAF}]");
     let wav = dir.path().join("deaf.wav");
     let mut args = vec![
         "frames",
@@ -1216,6 +1198,8 @@ fn wav_frames_carry_what_the_station_received_on_the_flights_clock() {
         wav.to_str().unwrap(),
         "--duration",
         "300",
+        "--set",
+        &stations,
     ];
     args.extend(crate::interop_peers::WITHOUT_FLUCTUATIONS);
     let o = sondetwin(&args);

@@ -3,6 +3,7 @@
 //! frames of the hex output; frames are lost as the SNR falls (the sweep is printed); and
 //! `frames --format iq` → `decode --format iq` round trips through the binary.
 
+use crate::cli_frames::sondetwin;
 use std::path::Path;
 use std::process::Command;
 use std::sync::OnceLock;
@@ -245,19 +246,6 @@ fn iq_loses_frames_as_the_snr_falls() {
         last.1,
         frames.len()
     );
-}
-
-fn sondetwin(args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "sondetwin {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 #[test]

@@ -164,7 +164,7 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
                 return Ok(());
             };
             for (got, tally) in f.link.iter().zip(&mut tallies) {
-                tally.count(f.t_s, got, got.decoded);
+                tally.count(f.t_s, got.outcome());
             }
             let got = &f.link[i];
             let snr = match got.reception {
@@ -187,18 +187,7 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
         },
     )?;
     for (name, t) in names.iter().zip(&tallies) {
-        eprintln!(
-            "station {}: {} frames clean, {} repaired by Reed-Solomon, {} lost ({} undecodable, {} below the horizon){}",
-            name,
-            t.clean,
-            t.repaired,
-            t.lost(),
-            t.undecodable,
-            t.not_in_view,
-            t.lost_since_t_s
-                .map(|t| format!("; lost the sonde at t = {t:.0} s"))
-                .unwrap_or_default()
-        );
+        eprintln!("{}", t.describe(name));
     }
     let file = std::fs::File::create(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;

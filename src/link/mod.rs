@@ -446,6 +446,38 @@ impl Link {
     }
 }
 
+/// What became of one frame at one station.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Below the horizon: nothing heard.
+    NotInView,
+    /// Heard without a byte error.
+    Clean,
+    /// Heard with byte errors that Reed–Solomon repaired.
+    Repaired,
+    /// Heard, but too damaged to decode.
+    Undecodable,
+}
+
+impl Outcome {
+    /// Whether the station decoded the frame.
+    pub fn decoded(self) -> bool {
+        matches!(self, Outcome::Clean | Outcome::Repaired)
+    }
+}
+
+impl StationFrame {
+    /// What became of the frame.
+    pub fn outcome(&self) -> Outcome {
+        match (&self.reception, self.decoded) {
+            (Reception::NotInView, _) => Outcome::NotInView,
+            (Reception::Heard { byte_errors: 0, .. }, true) => Outcome::Clean,
+            (Reception::Heard { .. }, true) => Outcome::Repaired,
+            (Reception::Heard { .. }, false) => Outcome::Undecodable,
+        }
+    }
+}
+
 /// Running count of one station's frames, for the end-of-run report.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct StationTally {
@@ -464,15 +496,15 @@ pub struct StationTally {
 }
 
 impl StationTally {
-    /// Counts one frame at simulation time `t_s`; `decoded` says whether it decoded.
-    pub fn count(&mut self, t_s: f64, f: &StationFrame, decoded: bool) {
-        match (&f.reception, decoded) {
-            (Reception::NotInView, _) => self.not_in_view += 1,
-            (Reception::Heard { byte_errors: 0, .. }, true) => self.clean += 1,
-            (Reception::Heard { .. }, true) => self.repaired += 1,
-            (Reception::Heard { .. }, false) => self.undecodable += 1,
+    /// Counts one frame at simulation time `t_s`.
+    pub fn count(&mut self, t_s: f64, outcome: Outcome) {
+        match outcome {
+            Outcome::NotInView => self.not_in_view += 1,
+            Outcome::Clean => self.clean += 1,
+            Outcome::Repaired => self.repaired += 1,
+            Outcome::Undecodable => self.undecodable += 1,
         }
-        if decoded {
+        if outcome.decoded() {
             self.last_decoded_t_s = Some(t_s);
             self.lost_since_t_s = None;
         } else if self.lost_since_t_s.is_none() {
@@ -483,5 +515,20 @@ impl StationTally {
     /// Frames lost (not decodable or not in view).
     pub fn lost(&self) -> u64 {
         self.undecodable + self.not_in_view
+    }
+
+    /// The end-of-run line of station `name`.
+    pub fn describe(&self, name: &str) -> String {
+        format!(
+            "station {name}: {} frames clean, {} repaired by Reed-Solomon, {} lost ({} undecodable, {} below the horizon){}",
+            self.clean,
+            self.repaired,
+            self.lost(),
+            self.undecodable,
+            self.not_in_view,
+            self.lost_since_t_s
+                .map(|t| format!("; lost the sonde at t = {t:.0} s"))
+                .unwrap_or_default()
+        )
     }
 }

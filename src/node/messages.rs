@@ -3,7 +3,7 @@
 //! Every stamp is *simulation* time as UTC: the launch time plus the simulated seconds, so
 //! `/clock`, header stamps and MCAP log times share one timebase in every pacing mode.
 
-use crate::link::{LinkBudget, Reception, StationFrame};
+use crate::link::{LinkBudget, Outcome, Reception, StationFrame};
 use crate::msg::builtin_interfaces::Time;
 use crate::msg::geometry_msgs::{Point, Pose, Quaternion, Vector3};
 use crate::msg::rosgraph_msgs::Clock;
@@ -113,15 +113,15 @@ fn station_link(station: &str, b: &LinkBudget, reception: u8, byte_errors: usize
 
 /// A frame's `StationLink`: its figures and what the station's receiver made of it.
 fn frame_station_link(f: &StationFrame) -> StationLink {
-    let (reception, errors) = match (&f.reception, f.decoded) {
-        (Reception::NotInView, _) => (StationLink::RECEPTION_NOT_IN_VIEW, 0),
-        (Reception::Heard { byte_errors: 0, .. }, true) => (StationLink::RECEPTION_CLEAN, 0),
-        (Reception::Heard { byte_errors, .. }, true) => {
-            (StationLink::RECEPTION_REPAIRED, *byte_errors)
-        }
-        (Reception::Heard { byte_errors, .. }, false) => {
-            (StationLink::RECEPTION_LOST, *byte_errors)
-        }
+    let reception = match f.outcome() {
+        Outcome::NotInView => StationLink::RECEPTION_NOT_IN_VIEW,
+        Outcome::Clean => StationLink::RECEPTION_CLEAN,
+        Outcome::Repaired => StationLink::RECEPTION_REPAIRED,
+        Outcome::Undecodable => StationLink::RECEPTION_LOST,
+    };
+    let errors = match &f.reception {
+        Reception::Heard { byte_errors, .. } => *byte_errors,
+        Reception::NotInView => 0,
     };
     station_link(&f.station, &f.budget, reception, errors)
 }

@@ -385,7 +385,7 @@ pub async fn run_on(
                             }
                             Some(first) => {
                                 for (g, tally) in f.link.iter().zip(&mut tallies) {
-                                    tally.count(f.t_s, g, g.decoded);
+                                    tally.count(f.t_s, g.outcome());
                                 }
                                 if let Some(feed) = &options.spy_feed {
                                     let in_view = !matches!(
@@ -444,18 +444,7 @@ pub async fn run_on(
     drops.check(&mut sink, &counters, launch_ns, true);
     reporter.finish();
     for (name, t) in station_names.iter().zip(&tallies) {
-        tracing::info!(
-            "station {}: {} frames clean, {} repaired, {} lost ({} undecodable, {} below the horizon){}",
-            name,
-            t.clean,
-            t.repaired,
-            t.lost(),
-            t.undecodable,
-            t.not_in_view,
-            t.lost_since_t_s
-                .map(|t| format!("; lost the sonde at t = {t:.0} s"))
-                .unwrap_or_default()
-        );
+        tracing::info!("{}", t.describe(name));
     }
     let (frames, failures) = (sink.frames, sink.failures);
     drop(sink);

@@ -130,57 +130,70 @@ pub struct Inspection {
 
 /// Tallies each station's reception over the telemetry, in time order.
 fn station_losses(telemetry: &[(u64, Telemetry)], rel: impl Fn(u64) -> f64) -> Vec<StationLoss> {
+    use crate::link::{Outcome, StationTally};
     use crate::msg::StationLink;
-    let mut out: Vec<StationLoss> = Vec::new();
+    /// One station's tally, and the altitude and cause of the loss its tally dates.
+    struct Watch {
+        station: String,
+        tally: StationTally,
+        lost: Option<(f64, &'static str)>,
+    }
+    let mut stations: Vec<Watch> = Vec::new();
     for (t, tm) in telemetry {
         for l in &tm.link {
-            let i = match out.iter().position(|s| s.station == l.station) {
-                Some(i) => i,
-                None => {
-                    out.push(StationLoss {
-                        station: l.station.clone(),
-                        ..StationLoss::default()
-                    });
-                    out.len() - 1
-                }
-            };
-            let s = &mut out[i];
-            let decoded = match l.reception {
-                StationLink::RECEPTION_CLEAN => {
-                    s.clean += 1;
-                    true
-                }
-                StationLink::RECEPTION_REPAIRED => {
-                    s.repaired += 1;
-                    true
-                }
-                StationLink::RECEPTION_LOST => {
-                    s.undecodable += 1;
-                    false
-                }
-                StationLink::RECEPTION_NOT_IN_VIEW => {
-                    s.not_in_view += 1;
-                    false
-                }
+            let outcome = match l.reception {
+                StationLink::RECEPTION_CLEAN => Outcome::Clean,
+                StationLink::RECEPTION_REPAIRED => Outcome::Repaired,
+                StationLink::RECEPTION_LOST => Outcome::Undecodable,
+                StationLink::RECEPTION_NOT_IN_VIEW => Outcome::NotInView,
                 _ => continue,
             };
-            if decoded {
-                s.last_decoded_s = Some(rel(*t));
-                s.lost_at_s = None;
-                s.lost_at_altitude_m = None;
-                s.lost_because = None;
-            } else if s.lost_at_s.is_none() {
-                s.lost_at_s = Some(rel(*t));
-                s.lost_at_altitude_m = Some(tm.altitude_m);
-                s.lost_because = Some(if l.reception == StationLink::RECEPTION_NOT_IN_VIEW {
+            let i = match stations.iter().position(|s| s.station == l.station) {
+                Some(i) => i,
+                None => {
+                    stations.push(Watch {
+                        station: l.station.clone(),
+                        tally: StationTally::default(),
+                        lost: None,
+                    });
+                    stations.len() - 1
+                }
+            };
+            let Watch { tally, lost, .. } = &mut stations[i];
+            let was_lost = tally.lost_since_t_s.is_some();
+            tally.count(rel(*t), outcome);
+            if tally.lost_since_t_s.is_none() {
+                *lost = None;
+            } else if !was_lost {
+                let why = if outcome == Outcome::NotInView {
                     "below the horizon"
                 } else {
                     "too weak"
-                });
+                };
+                *lost = Some((tm.altitude_m, why));
             }
         }
     }
-    out
+    stations
+        .into_iter()
+        .map(
+            |Watch {
+                 station,
+                 tally: t,
+                 lost,
+             }| StationLoss {
+                station,
+                clean: t.clean,
+                repaired: t.repaired,
+                undecodable: t.undecodable,
+                not_in_view: t.not_in_view,
+                last_decoded_s: t.last_decoded_t_s,
+                lost_at_s: t.lost_since_t_s,
+                lost_at_altitude_m: lost.map(|l| l.0),
+                lost_because: lost.map(|l| l.1),
+            },
+        )
+        .collect()
 }
 
 fn event_name(kind: u8) -> &'static str {

@@ -22,7 +22,7 @@ radiosonde_twin:
         gusts: {enabled: true, sigma_mps: 1.7, vertical_ratio: 0.45}
         vertical: {enabled: true}
       balloon:
-        wake: {enabled: true, lift_coefficient: 0.25, drag_fluctuation_coefficient: 0.3}
+        wake: {enabled: true, lift_coefficient: 0.25, drag_fluctuation_ratio: 0.6}
     downlink:
       serial: auto               # a fresh serial per run (seed + launch second); or e.g. S2000001
       tx_frequency_mhz: 402.5

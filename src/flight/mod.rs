@@ -618,7 +618,8 @@ impl Flight {
     /// Puts the fields due by `t` in use (the last of them wins).
     fn apply_due_winds(&mut self, t: f64) {
         let due = self.pending_wind.partition_point(|(tw, _)| *tw <= t + 1e-9);
-        if let Some((_, w)) = self.pending_wind.drain(..due).next_back() {
+        if let Some((_, mut w)) = self.pending_wind.drain(..due).next_back() {
+            w.continue_drift_of(&self.sys.wind);
             self.sys.wind = w;
             self.solver.invalidate_jacobian();
         }
@@ -665,6 +666,11 @@ impl Flight {
         }
         // Close to the burst the state before the step is kept, so that the step can be
         // redone to end at the burst itself: its instant then does not depend on Δt.
+        // The gusts are carried with the mean wind at the balloon (the pattern's displacement
+        // continues; its rate holds for the step, so the field is a function of time alone
+        // within it and a redone step sees the same field).
+        let z_ball = self.solver.positions()[self.sys.ball_index() + 2];
+        self.sys.wind.carry_gusts(t, z_ball);
         let saved = self.near_burst().then(|| self.solver.clone());
         self.solver.step_until(&self.sys, t_stop)?;
         let mut now = self.time_s();

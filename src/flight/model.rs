@@ -863,7 +863,8 @@ impl FlightSystem {
             let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
             let area = dia * dia * (std::f64::consts::PI / 4.0);
             let u = sub(k.xd, self.wind.velocity(k.x, t));
-            let f = wake.force(k.x[2], u, air.density_kgpm3, area);
+            // The drag law's own coefficient here (cda is C_D·area on this branch).
+            let f = wake.force(k.x[2], u, air.density_kgpm3, area, cda / area);
             for c in 0..3 {
                 r[c] -= f[c];
             }

@@ -12,6 +12,10 @@
 //! slice; finally each axis is scaled so that the long-time rms of every Cartesian component at
 //! a fixed point is exactly σ (isotropic turbulence of intensity σ; the part of the spectrum
 //! outside the range is not represented, so the range only shapes how σ² is spread).
+//!
+//! The pattern is carried by the mean wind ([`Drift`]: x is taken relative to the displacement
+//! D(t) the wind has moved it by), so the temporal frequencies are those the sonde meets moving
+//! through the air, as c intends, not those of its drift over the ground.
 
 use std::any::TypeId;
 use std::f64::consts::PI;
@@ -52,6 +56,16 @@ pub struct GustParams {
     /// Phase speed c of every wave, linking temporal and spatial frequency Ω = 2πf/c, m/s
     /// (default: `5.0`, a sonde's ascent rate).
     pub propagation_speed_mps: f64,
+    /// Intensity aloft relative to `sigma_mps` (default: `1.0`, the same at every height).
+    /// Turbulence is weaker in the stable stratosphere than in the troposphere (the anchors'
+    /// 0.1–0.25 m/s for stable air against 0.55–1.0 m/s for unstable air); the gust velocity is
+    /// scaled by s(z), which falls smoothly (C¹) from 1 at `aloft_from_m` to this ratio at
+    /// `aloft_to_m` and holds it above.
+    pub aloft_ratio: f64,
+    /// Height where the intensity starts to fall towards `aloft_ratio`, m (default: `15000`).
+    pub aloft_from_m: f64,
+    /// Height where it reaches `aloft_ratio`, m (default: `25000`).
+    pub aloft_to_m: f64,
 }
 
 impl Default for GustParams {
@@ -65,6 +79,9 @@ impl Default for GustParams {
             components: 64,
             vertical_ratio: 1.0,
             propagation_speed_mps: 5.0,
+            aloft_ratio: 1.0,
+            aloft_from_m: 15_000.0,
+            aloft_to_m: 25_000.0,
         }
     }
 }
@@ -139,7 +156,90 @@ impl GustParams {
             self.propagation_speed_mps,
             self.propagation_speed_mps.is_finite() && self.propagation_speed_mps > 0.0,
             "must be finite and > 0",
+        )?;
+        check(
+            "aloft_ratio",
+            self.aloft_ratio,
+            self.aloft_ratio.is_finite() && self.aloft_ratio >= 0.0,
+            "must be finite and ≥ 0",
+        )?;
+        check(
+            "aloft_from_m",
+            self.aloft_from_m,
+            self.aloft_from_m.is_finite(),
+            "must be finite",
+        )?;
+        check(
+            "aloft_to_m",
+            self.aloft_to_m,
+            self.aloft_to_m.is_finite() && self.aloft_to_m > self.aloft_from_m,
+            "must be finite and > aloft_from_m",
         )
+    }
+}
+
+/// The gusts' intensity by height s(z): 1 below `from_m`, `ratio` above `to_m`, a smoothstep
+/// between (C¹, so Newton meets no kink).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Taper {
+    ratio: f64,
+    from_m: f64,
+    to_m: f64,
+}
+
+impl Taper {
+    const NONE: Taper = Taper {
+        ratio: 1.0,
+        from_m: 0.0,
+        to_m: 1.0,
+    };
+
+    /// s(z), s′(z), s″(z).
+    fn at(&self, z: f64) -> [f64; 3] {
+        if self.ratio == 1.0 || z <= self.from_m {
+            return [1.0, 0.0, 0.0];
+        }
+        if z >= self.to_m {
+            return [self.ratio, 0.0, 0.0];
+        }
+        let h = self.to_m - self.from_m;
+        let x = (z - self.from_m) / h;
+        let d = self.ratio - 1.0;
+        [
+            1.0 + d * x * x * (3.0 - 2.0 * x),
+            d * 6.0 * x * (1.0 - x) / h,
+            d * 6.0 * (1.0 - 2.0 * x) / (h * h),
+        ]
+    }
+
+    /// The jet of s(z)·G from the jet of G to `order` (see `Gusts::jet_of`), by the product
+    /// rule.
+    fn apply(&self, z: f64, j: FieldJet, order: u8) -> FieldJet {
+        let [s, s1, s2] = self.at(z);
+        if s1 == 0.0 && s == 1.0 {
+            return j;
+        }
+        let mut out = FieldJet {
+            velocity: j.velocity.map(|v| s * v),
+            gradient: j.gradient.map(|r| r.map(|g| s * g)),
+            time_derivative: j.time_derivative.map(|v| s * v),
+            time_derivative_gradient: j.time_derivative_gradient.map(|r| r.map(|g| s * g)),
+            hessian: j.hessian.map(|m| m.map(|r| r.map(|h| s * h))),
+        };
+        for i in 0..3 {
+            out.gradient[i][2] += s1 * j.velocity[i];
+            if order >= 1 {
+                out.time_derivative_gradient[i][2] += s1 * j.time_derivative[i];
+            }
+            if order >= 2 {
+                for l in 0..3 {
+                    out.hessian[i][2][l] += s1 * j.gradient[i][l];
+                    out.hessian[i][l][2] += s1 * j.gradient[i][l];
+                }
+                out.hessian[i][2][2] += s2 * j.velocity[i];
+            }
+        }
+        out
     }
 }
 
@@ -255,12 +355,50 @@ impl Blocks {
     }
 }
 
+/// How far the gust pattern has been carried by the mean wind: the horizontal displacement
+/// D(t) = D₀ + U·(t − t₀), continuous in time, its velocity U set anew at each step.
+///
+/// Turbulence is carried by the wind it is embedded in (Taylor's frozen-turbulence hypothesis):
+/// a sonde drifting with a 30 m/s jet meets the eddies at the rate it moves *through the air*,
+/// not at the rate it moves over the ground. Waves fixed to the ground frame made a sonde in a
+/// strong wind meet them up to |U|/c times too often (16 Hz for the 2 Hz waves in a 40 m/s jet),
+/// and made the air's material acceleration (∇u)·u, with u the whole wind, an artefact of that
+/// drift: it shook the balloon, whose air inertia exceeds its own, far harder than the gusts'
+/// own σ and frequencies give. One pattern displacement for the whole train (set from the mean
+/// wind at the balloon): the train spans tens of metres, over which the mean wind differs by
+/// well under 1 m/s, while a displacement varying with height would shear the pattern without
+/// bound as the flight goes on.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Drift {
+    /// Time t₀ at which the displacement is `offset_m`, s.
+    pub t0_s: f64,
+    /// Displacement D₀ (east, north) at t₀, m.
+    pub offset_m: [f64; 2],
+    /// Its rate U (east, north), m/s.
+    pub velocity_mps: [f64; 2],
+}
+
+impl Drift {
+    /// The displacement at `t_s`, m.
+    pub fn at(&self, t_s: f64) -> [f64; 2] {
+        let dt = t_s - self.t0_s;
+        [
+            self.velocity_mps[0].mul_add(dt, self.offset_m[0]),
+            self.velocity_mps[1].mul_add(dt, self.offset_m[1]),
+        ]
+    }
+}
+
 /// A sampled gust field. Cheap to clone (the components are shared).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gusts {
     /// Number of components (the last block may be padded).
     len: usize,
     blocks: Arc<Blocks>,
+    /// How far the mean wind has carried the pattern (none until a flight sets it).
+    drift: Drift,
+    /// The intensity by height.
+    taper: Taper,
 }
 
 impl Gusts {
@@ -270,6 +408,8 @@ impl Gusts {
         Self {
             len: waves.len(),
             blocks: Arc::new(Blocks::new(waves)),
+            drift: Drift::default(),
+            taper: Taper::NONE,
         }
     }
 
@@ -323,6 +463,12 @@ impl Gusts {
         Ok(Self {
             len: raw.len(),
             blocks: Arc::new(Blocks::new(&raw)),
+            drift: Drift::default(),
+            taper: Taper {
+                ratio: params.aloft_ratio,
+                from_m: params.aloft_from_m,
+                to_m: params.aloft_to_m,
+            },
         })
     }
 
@@ -334,6 +480,26 @@ impl Gusts {
     /// Whether the field has no components.
     pub fn is_empty(&self) -> bool {
         self.len == 0
+    }
+
+    /// How far the mean wind has carried the pattern.
+    pub fn drift(&self) -> Drift {
+        self.drift
+    }
+
+    /// Sets the drift as it is (e.g. carried over to a new field that replaces this one).
+    pub fn set_drift(&mut self, drift: Drift) {
+        self.drift = drift;
+    }
+
+    /// From `t_s` on, the pattern is carried at `velocity_mps` (east, north), continuing from
+    /// where it is at `t_s`.
+    pub fn carry(&mut self, t_s: f64, velocity_mps: [f64; 2]) {
+        self.drift = Drift {
+            t0_s: t_s,
+            offset_m: self.drift.at(t_s),
+            velocity_mps,
+        };
     }
 
     /// Gust velocity (east, north, up), m/s, at `position_m` (from the launch point) and `t_s`.
@@ -354,9 +520,15 @@ impl Gusts {
         })
     }
 
+    /// The phases k·(x − D(t)) − ω·t + φ of block `b`.
     fn phases(&self, b: usize, x: [f64; 3], t_s: f64) -> f64x4 {
         let bl = &*self.blocks;
-        let (px, py, pz) = (f64x4::splat(x[0]), f64x4::splat(x[1]), f64x4::splat(x[2]));
+        let d = self.drift.at(t_s);
+        let (px, py, pz) = (
+            f64x4::splat(x[0] - d[0]),
+            f64x4::splat(x[1] - d[1]),
+            f64x4::splat(x[2]),
+        );
         let base = bl.omega[b].mul_add(f64x4::splat(-t_s), bl.phase[b]);
         bl.k[2][b].mul_add(pz, bl.k[1][b].mul_add(py, bl.k[0][b].mul_add(px, base)))
     }
@@ -371,7 +543,8 @@ impl Gusts {
                 *a = amp[b].mul_add(cos, *a);
             }
         }
-        acc.map(|a| a.reduce_add())
+        let s = self.taper.at(x[2])[0];
+        acc.map(|a| s * a.reduce_add())
     }
 
     /// Gust velocity at a plain position, m/s, and its gradient ∂vᵢ/∂xⱼ, 1/s.
@@ -390,10 +563,19 @@ impl Gusts {
                 }
             }
         }
-        (
+        let (v, mut g) = (
             v.map(|a| a.reduce_add()),
             g.map(|row| row.map(|a| a.reduce_add())),
-        )
+        );
+        let [s, s1, _] = self.taper.at(x[2]);
+        if s == 1.0 && s1 == 0.0 {
+            return (v, g);
+        }
+        for i in 0..3 {
+            g[i] = g[i].map(|gij| s * gij);
+            g[i][2] += s1 * v[i];
+        }
+        (v.map(|vi| s * vi), g)
     }
 }
 
@@ -421,18 +603,29 @@ impl Gusts {
     /// The jet to `ORDER`: 0 the values alone, 1 with ∂²v/∂t∂x, 2 also the spatial Hessian. A
     /// const parameter, so that each order compiles to its own loop without branches.
     fn jet_of<const ORDER: u8>(&self, x: [f64; 3], t_s: f64) -> FieldJet {
+        self.taper
+            .apply(x[2], self.pattern_jet::<ORDER>(x, t_s), ORDER)
+    }
+
+    /// [`Gusts::jet_of`] of the pattern alone, before the intensity by height.
+    fn pattern_jet<const ORDER: u8>(&self, x: [f64; 3], t_s: f64) -> FieldJet {
         let bl = &*self.blocks;
         let z = f64x4::splat(0.0);
         let (mut v, mut vt) = ([z; 3], [z; 3]);
         let (mut g, mut gt) = ([[z; 3]; 3], [[z; 3]; 3]);
         let mut h = [[[z; 3]; 3]; 3];
+        let (ux, uy) = (
+            f64x4::splat(self.drift.velocity_mps[0]),
+            f64x4::splat(self.drift.velocity_mps[1]),
+        );
         for b in 0..bl.omega.len() {
             let (sin, cos) = sin_cos4(self.phases(b, x, t_s));
             let k = [bl.k[0][b], bl.k[1][b], bl.k[2][b]];
+            // The phase's rate −(ω + k·U) at a fixed point, the pattern carried at U.
+            let w = k[1].mul_add(uy, k[0].mul_add(ux, bl.omega[b]));
             for i in 0..3 {
                 let a = bl.amp[i][b];
                 let (ac, as_) = (a * cos, a * sin);
-                let w = bl.omega[b];
                 v[i] = a.mul_add(cos, v[i]);
                 vt[i] += as_ * w;
                 for j in 0..3 {
@@ -536,9 +729,17 @@ mod tests {
 
     #[test]
     fn derivative_in_position_matches_finite_difference() {
-        let g = Gusts::from_seed(&GustParams::default(), 3).unwrap();
-        let p = [12.0, -40.0, 800.0];
-        for axis in 0..3 {
+        let tapered = GustParams {
+            aloft_ratio: 0.2,
+            aloft_from_m: 500.0,
+            aloft_to_m: 1500.0,
+            ..GustParams::default()
+        };
+        for (g, axis) in [GustParams::default(), tapered]
+            .iter()
+            .flat_map(|p| (0..3).map(move |axis| (Gusts::from_seed(p, 3).unwrap(), axis)))
+        {
+            let p = [12.0, -40.0, 800.0];
             let mut pd = p.map(Dual64::from_re);
             pd[axis] = pd[axis].derivative();
             let v = g.velocity(pd, 17.3);

@@ -39,8 +39,12 @@ pub struct WakeParams {
     pub strouhal: f64,
     /// Amplitude C_L of the side-force coefficient (default: `0.1`).
     pub lift_coefficient: f64,
-    /// Amplitude C_D′ of the drag fluctuation along the flow (default: `0.1`).
-    pub drag_fluctuation_coefficient: f64,
+    /// Amplitude r of the drag fluctuation along the flow, relative to the balloon's own drag
+    /// coefficient: C_D′ = r·C_D (default: `0.3`; below 1). Relative, so that the drag never
+    /// reverses: an absolute C_D′ above the super-critical C_D (0.225) made the balloon's drag
+    /// negative for part of each cycle, and a balloon that accelerates along its own velocity
+    /// through the air ran away (hundreds of m/s within a second, then a solver failure).
+    pub drag_fluctuation_ratio: f64,
     /// Rms ε of the relative drift of the shedding frequency (default: `0.3`).
     pub phase_drift: f64,
     /// Correlation length of that drift in altitude, m (default: `100.0`).
@@ -55,7 +59,7 @@ impl Default for WakeParams {
             enabled: false,
             strouhal: 0.15,
             lift_coefficient: 0.1,
-            drag_fluctuation_coefficient: 0.1,
+            drag_fluctuation_ratio: 0.3,
             phase_drift: 0.3,
             phase_drift_length_m: 100.0,
             plane_rotation_rad_per_cycle: 0.5,
@@ -81,15 +85,18 @@ pub enum WakeError {
 impl WakeParams {
     /// Checks every parameter, naming the first one out of range.
     pub fn validate(&self) -> Result<(), WakeError> {
+        let r = self.drag_fluctuation_ratio;
+        if !(r.is_finite() && (0.0..1.0).contains(&r)) {
+            return Err(WakeError::Invalid {
+                key: "drag_fluctuation_ratio",
+                value: r,
+                requirement: "must be finite, ≥ 0 and < 1 (the drag must not reverse)",
+            });
+        }
         for (key, value, positive) in [
             ("strouhal", self.strouhal, true),
             ("phase_drift_length_m", self.phase_drift_length_m, true),
             ("lift_coefficient", self.lift_coefficient, false),
-            (
-                "drag_fluctuation_coefficient",
-                self.drag_fluctuation_coefficient,
-                false,
-            ),
             ("phase_drift", self.phase_drift, false),
             (
                 "plane_rotation_rad_per_cycle",
@@ -199,14 +206,14 @@ impl Wake {
     }
 
     /// The wake force on a balloon at altitude `z_m` moving at `u_mps` through the air, in air
-    /// of density `rho`, with cross-section `area_m2`, N.
-    pub fn force<T: Scalar>(&self, z_m: T, u_mps: [T; 3], rho: T, area_m2: T) -> [T; 3] {
+    /// of density `rho`, with cross-section `area_m2` and drag coefficient `cd`, N.
+    pub fn force<T: Scalar>(&self, z_m: T, u_mps: [T; 3], rho: T, area_m2: T, cd: T) -> [T; 3] {
         let phi = self.phase(z_m);
         let psi = Self::lookup(&self.plane_rad, z_m);
         let u2 = u_mps[0] * u_mps[0] + u_mps[1] * u_mps[1] + u_mps[2] * u_mps[2] + 1e-12;
         let qa = rho * u2 * area_m2 * 0.5;
         let side = qa * phi.sin() * self.params.lift_coefficient;
-        let along = qa * (phi + self.offset_rad).sin() * self.params.drag_fluctuation_coefficient
+        let along = qa * cd * (phi + self.offset_rad).sin() * self.params.drag_fluctuation_ratio
             / u2.sqrt();
         [
             side * psi.cos() - along * u_mps[0],
@@ -257,14 +264,15 @@ mod tests {
             [d[1], d[2], d[3]],
             DualSVec64::from(rho),
             DualSVec64::from(a),
+            DualSVec64::from(0.3),
         );
         let h = 1e-5;
         for k in 0..4 {
             let (mut xp, mut xm) = (x, x);
             xp[k] += h;
             xm[k] -= h;
-            let fp = w.force(xp[0], [xp[1], xp[2], xp[3]], rho, a);
-            let fm = w.force(xm[0], [xm[1], xm[2], xm[3]], rho, a);
+            let fp = w.force(xp[0], [xp[1], xp[2], xp[3]], rho, a, 0.3);
+            let fm = w.force(xm[0], [xm[1], xm[2], xm[3]], rho, a, 0.3);
             for c in 0..3 {
                 let fd = (fp[c] - fm[c]) / (2.0 * h);
                 let ad = f[c].eps.0.as_ref().map_or(0.0, |g| g[k]);
@@ -280,11 +288,42 @@ mod tests {
     fn the_same_seed_gives_the_same_wake_bit_for_bit() {
         let (a, b) = (wake(3), wake(3));
         let f = |w: &Wake| {
-            w.force(8000.0, [0.0, 0.0, -5.0], 0.5, 9.0)
+            w.force(8000.0, [0.0, 0.0, -5.0], 0.5, 9.0, 0.3)
                 .map(f64::to_bits)
         };
         assert_eq!(f(&a), f(&b));
         assert_ne!(f(&wake(4)), f(&a));
+    }
+
+    /// The drag fluctuation is a share r < 1 of the drag law's own coefficient, so along the
+    /// flow the wake never outweighs the drag: the balloon's drag never reverses.
+    #[test]
+    fn the_drag_fluctuation_never_reverses_the_drag() {
+        let p = WakeParams {
+            enabled: true,
+            drag_fluctuation_ratio: 0.95,
+            ..WakeParams::default()
+        };
+        let w = Wake::sample(&p, |z| 1.5 + z * 1e-4, &mut ChaCha8Rng::seed_from_u64(2)).unwrap();
+        let (rho, area, cd, u) = (0.4, 9.0, 0.225, [0.0, 0.0, -6.0]);
+        let drag = 0.5 * rho * 36.0 * area * cd;
+        let mut strongest = 0.0f64;
+        for k in 0..20_000 {
+            let f = w.force(k as f64 * 1.5, u, rho, area, cd);
+            // Along the flow (−u/|u| is +z): the wake's part against the drag's −drag.
+            strongest = strongest.max(f[2]);
+        }
+        println!("largest wake force along the flow {strongest:.2} N, drag {drag:.2} N");
+        assert!(
+            strongest > 0.9 * drag && strongest < drag,
+            "{strongest} vs {drag}"
+        );
+        let bad = WakeParams {
+            drag_fluctuation_ratio: 1.0,
+            ..WakeParams::default()
+        };
+        let e = bad.validate().unwrap_err().to_string();
+        assert!(e.contains("balloon.wake.drag_fluctuation_ratio"), "{e}");
     }
 
     #[test]

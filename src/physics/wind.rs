@@ -377,6 +377,23 @@ impl Wind {
         self.gusts.as_ref()
     }
 
+    /// Carries the gust pattern (if any) with the mean wind at altitude `z_m` from `t_s` on,
+    /// continuing from where it is (see [`Drift`](super::gust::Drift)).
+    pub fn carry_gusts(&mut self, t_s: f64, z_m: f64) {
+        let u = self.mean_velocity(z_m);
+        if let Some(g) = &mut self.gusts {
+            g.carry(t_s, [u[0], u[1]]);
+        }
+    }
+
+    /// Gives this field's gusts the drift of `previous`'s, so that a field replacing another
+    /// (a wind message) continues the pattern where it was instead of moving it back.
+    pub fn continue_drift_of(&mut self, previous: &Wind) {
+        if let (Some(g), Some(p)) = (&mut self.gusts, &previous.gusts) {
+            g.set_drift(p.drift());
+        }
+    }
+
     /// The same wind with vertical air motion added (replacing any previous one).
     pub fn with_vertical(mut self, vertical: VerticalAirMotion) -> Self {
         self.vertical = Some(vertical);
@@ -706,9 +723,27 @@ mod tests {
         .unwrap();
         let table =
             WindTable::from_rows(&[[0.0, 1.0, 2.0, 0.2], [5000.0, 14.0, -1.0, 0.5]]).unwrap();
+        let mut carried = Wind::table(table.clone()).with_gusts(gusts.clone());
+        carried.carry_gusts(20.0, 1500.0);
+        // Weaker aloft, with x at 1500 m inside the taper: its product-rule terms hold too.
+        let tapered = Gusts::from_seed(
+            &GustParams {
+                enabled: true,
+                sigma_mps: 0.8,
+                aloft_ratio: 0.3,
+                aloft_from_m: 1000.0,
+                aloft_to_m: 2500.0,
+                ..GustParams::default()
+            },
+            3,
+        )
+        .unwrap();
         for w in [
             Wind::profile(DefaultProfile::default()).with_gusts(gusts.clone()),
             Wind::table(table).with_gusts(gusts),
+            // The pattern carried by the mean wind since t = 20 s: the time derivatives hold.
+            carried,
+            Wind::profile(DefaultProfile::default()).with_gusts(tapered),
         ] {
             let (x, t) = ([30.0, -12.0, 1500.0], 41.0);
             let (h, ht) = (1e-3, 1e-4);
@@ -764,6 +799,49 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Carried with the mean wind, the gust pattern a point drifting with that wind meets is
+    /// the pattern a fixed point meets in still air: the same values, and an air acceleration
+    /// of the gusts' own frequencies (at most σ·ω_max-ish), not of the drift across them.
+    #[test]
+    fn gusts_carried_by_the_mean_wind_move_with_it() {
+        let params = GustParams {
+            enabled: true,
+            sigma_mps: 1.0,
+            ..GustParams::default()
+        };
+        let gusts = Gusts::from_seed(&params, 8).unwrap();
+        let jet = [30.0, -10.0, 0.0];
+        let uniform =
+            WindTable::from_rows(&[[0.0, jet[0], jet[1], 0.0], [40_000.0, jet[0], jet[1], 0.0]])
+                .unwrap();
+        let mut windy = Wind::table(uniform.clone()).with_gusts(gusts.clone());
+        let still = Wind::calm().with_gusts(gusts.clone());
+        windy.carry_gusts(0.0, 1000.0);
+        let (mut worst_v, mut worst_a_carried, mut worst_a_fixed) = (0.0f64, 0.0f64, 0.0f64);
+        // For contrast, the same field with the pattern left on the ground (never carried).
+        let fixed = Wind::table(uniform).with_gusts(gusts);
+        for k in 0..400 {
+            let t = k as f64 * 0.25;
+            let p = [jet[0] * t, jet[1] * t, 1000.0];
+            let (a, b) = (windy.velocity(p, t), still.velocity([0.0, 0.0, 1000.0], t));
+            for c in 0..3 {
+                worst_v = worst_v.max((a[c] - (b[c] + jet[c])).abs());
+            }
+            let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            worst_a_carried = worst_a_carried.max(norm(windy.material_acceleration(p, t)));
+            worst_a_fixed = worst_a_fixed.max(norm(fixed.material_acceleration(p, t)));
+        }
+        println!(
+            "carried: largest difference from the still-air pattern {worst_v:.2e} m/s; largest \
+             |Du/Dt| {worst_a_carried:.2} m/s² carried, {worst_a_fixed:.2} m/s² left on the ground"
+        );
+        assert!(worst_v < 1e-9, "{worst_v}");
+        assert!(
+            worst_a_fixed > 3.0 * worst_a_carried,
+            "{worst_a_fixed} vs {worst_a_carried}"
+        );
     }
 
     #[test]

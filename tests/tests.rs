@@ -12,6 +12,7 @@ mod flight_physics;
 mod flight_validation;
 mod fsk;
 mod fuzz;
+mod ground_contact;
 mod ground_station;
 mod heap;
 mod interop_dds;

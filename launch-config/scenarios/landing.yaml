@@ -1,8 +1,8 @@
 # Flagging scenario "landing": the low burst of `parachute-open.yaml` flown to the ground and
-# a minute on it. The model ends the descent at touchdown by setting the radio at rest on the
-# ground: it has no ground contact, so the truth holds no impact spike at the touchdown frame
-# (a real sonde's impact is not modelled yet), and the sonde then lies still (specific force
-# 1 g, below the limit). The exceedances are the burst's and the opening's (frames 475-477).
+# a minute on it. The model ends the radio's descent at touchdown by setting it at rest on the
+# ground, so the truth holds no impact spike at the touchdown frame (a real sonde's impact is
+# not modelled; the line and the parachute come down beside it on the ground contact), and the
+# sonde then lies still (specific force 1 g, below the limit). The exceedances are the burst's and the opening's (frames 475-477).
 # A good flagger flags those and nothing on the ground; flags at the touchdown frame are
 # false positives against this truth.
 radiosonde_twin:

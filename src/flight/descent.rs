@@ -6,7 +6,8 @@
 //! nothing to C_D·πD₀²/4 over a few canopy diameters of travel relative to the air (a
 //! smoothstep in the travelled distance), so the opening shock is the force of a canopy
 //! opening at the fall speed, not a step. The radio touches down when its mass centre
-//! reaches the ground height; from then on it lies still (the physics stops there).
+//! reaches the ground height; from then on it lies still and the rest of the train comes
+//! down beside it ([`super::ground`]).
 
 use serde::Deserialize;
 
@@ -67,6 +68,9 @@ pub struct DescentParams {
     /// Height of the ground the radio lands on above the launch point, m (default: `0.0`,
     /// the launch site's elevation).
     pub ground_height_m: f64,
+    /// The ground contact after the touchdown and the rest that ends the physics
+    /// ([`super::ground::GroundParams`]).
+    pub ground: super::ground::GroundParams,
 }
 
 impl Default for DescentParams {
@@ -76,6 +80,7 @@ impl Default for DescentParams {
             remnant_drag_area_m2: 0.05,
             burst_scatter: false,
             ground_height_m: 0.0,
+            ground: Default::default(),
         }
     }
 }

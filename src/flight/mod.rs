@@ -52,15 +52,19 @@
 //! - **The whole flight**: at burst the gas leaves; the top body becomes the balloon's remnant,
 //!   the unwinder and the parachute (if the train has one, [`ParachuteParams`]), whose drag
 //!   area opens with the distance it travels through the air ([`descent`]). The radio lands
-//!   when its mass centre reaches the ground height ([`DescentParams::ground_height_m`]);
-//!   from then on it lies still and [`Flight::step`] only advances the time. After the
+//!   when its mass centre reaches the ground height ([`DescentParams::ground_height_m`]):
+//!   the slab that found the touchdown is flown again to end there, the radio is held at rest
+//!   where it landed, and the rest of the train flies on and comes down beside it on a
+//!   one-sided ground contact, the lines going slack ([`ground`]); once every point is at
+//!   rest (or after [`GroundParams::max_settling_s`]) the whole train is frozen and
+//!   [`Flight::step`] only advances the time. After the
 //!   string's snap and after the burst the slabs are held at
 //!   [`FlightParams::event_step_s`] for [`FlightParams::event_window_s`], so the radio's
 //!   bounce on the string (about 0.2 s) is resolved whatever the nominal Δt.
 //! - **A failure**: `flight.failure` breaks one string element at a configured instant
 //!   ([`failure`]): a slab ends there, the element carries no force from then on, the slabs
-//!   are held short as after the burst, and the radio's touchdown ends the flight even before
-//!   a burst.
+//!   are held short as after the burst, and the radio's touchdown lands the flight even
+//!   before a burst (only what still hangs from the radio then comes down onto the ground).
 //! - **Accelerations** reported (state, IMU, frame peaks, flags) are solved from the equations
 //!   of motion at the converged (t, q, q̇), one banded solve with the mass matrix: the slab
 //!   polynomial's q̈ is of degree p − 2 and its peaks do not converge with Δt.
@@ -69,12 +73,14 @@
 
 pub mod descent;
 pub mod failure;
+pub mod ground;
 pub mod model;
 pub mod params;
 pub mod train;
 
 pub use descent::{DescentParams, Landing, ParachuteParams};
 pub use failure::{FailureParams, LineBreak};
+pub use ground::GroundParams;
 pub use model::{FlightSystem, rotation};
 pub use params::{BallModel, BallParams, FlightParams, InitialParams, RadioParams, StringParams};
 pub use train::{LinePart, PayloadParams, PayloadSegment, TrainError, TrainPart, UnwinderPart};
@@ -86,6 +92,7 @@ use crate::solver::{
     BandLu, Kinematics, Linearization, SecondOrderSystem, SolverError, SolverStats, TdgSolver,
 };
 use descent::Descent;
+use ground::{Contact, OnGround};
 use model::{Body, RADIO, axis, e_times};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -148,8 +155,8 @@ pub enum StepOutcome {
         /// Altitude of the top body, m.
         altitude_m: f64,
     },
-    /// The radio touched the ground during this step; from now on it lies still and steps
-    /// only advance the time.
+    /// The radio touched the ground during this step, which ends at the touchdown; from now
+    /// on it lies still, and the rest of the train comes down beside it ([`ground`]).
     Landed(Landing),
     /// The line broke ([`failure`]) at the start of this step, which did not advance the time.
     LineBreak {
@@ -243,8 +250,9 @@ pub struct Flight {
     refine_until_s: f64,
     /// The factored mass matrix of the last slab's end (see `equation_accelerations`).
     mass_lu: MassMatrixCache,
-    /// The touchdown, the radio's state frozen there, and the time on the ground.
-    ground: Option<(Landing, Box<Snapshot>, f64)>,
+    /// From the radio's touchdown on: the radio lying there, the train coming to rest and,
+    /// once it has, frozen ([`ground`]).
+    ground: Option<OnGround>,
     seed: u64,
 }
 
@@ -368,6 +376,7 @@ impl Flight {
             });
         }
         positive("descent.remnant_drag_area_m2", dp.remnant_drag_area_m2)?;
+        dp.ground.validate()?;
         if !dp.ground_height_m.is_finite() || dp.ground_height_m > params.initial.radio_height_m {
             return Err(FlightError::InvalidParameter {
                 key: "descent.ground_height_m",
@@ -482,6 +491,7 @@ impl Flight {
             params: params.clone(),
             descent: None,
             line_break: None,
+            ground: None,
         };
         // Initial placement: straight lines, statically stretched by the weight below.
         let dim = 14 + 3 * (n - 1);
@@ -570,14 +580,25 @@ impl Flight {
     /// Simulation time, s.
     pub fn time_s(&self) -> f64 {
         match &self.ground {
-            Some((.., t)) => *t,
-            None => self.solver.time(),
+            Some(OnGround {
+                frozen: Some((_, t)),
+                ..
+            }) => *t,
+            Some(g) if g.resume.is_some() => g.landing.time_s,
+            _ => self.solver.time(),
         }
     }
 
     /// The touchdown, once the radio has landed.
     pub fn landing(&self) -> Option<Landing> {
-        self.ground.as_ref().map(|g| g.0)
+        self.ground.as_ref().map(|g| g.landing)
+    }
+
+    /// When the train came to rest on the ground after the radio's touchdown (or reached
+    /// [`GroundParams::max_settling_s`]) and the physics stopped, if it has, s.
+    pub fn at_rest_since_s(&self) -> Option<f64> {
+        let (snap, _) = self.ground.as_ref()?.frozen.as_ref()?;
+        Some(snap.time_s)
     }
 
     /// The balloon's diameter when it burst, if it has, m.
@@ -631,13 +652,20 @@ impl Flight {
 
     /// Advances by one slab.
     pub fn step(&mut self) -> Result<StepOutcome, FlightError> {
+        if let Some(before) = self.ground.as_mut().and_then(|g| g.resume.take()) {
+            // Before any wind due at the touchdown: the slab is flown again as it was.
+            self.resume_from_touchdown(*before)?;
+        }
         // Also on the ground, where the air moves nothing: the fields given after the landing
         // would otherwise pile up for as long as the radio transmits there.
         self.apply_due_winds(self.time_s());
-        if let Some((.., t)) = &mut self.ground {
-            // On the ground nothing moves; the radio goes on transmitting as time passes.
-            *t += self.sys.params.solver.dt_s;
-            return Ok(StepOutcome::Advanced);
+        if let Some(g) = &mut self.ground {
+            if let Some((_, t)) = &mut g.frozen {
+                // At rest nothing moves; the radio goes on transmitting as time passes.
+                *t += self.sys.params.solver.dt_s;
+                return Ok(StepOutcome::Advanced);
+            }
+            return self.settle();
         }
         let t = self.time_s();
         let pending_break = match self.sys.line_break {
@@ -663,9 +691,10 @@ impl Flight {
         if t < self.refine_until_s {
             t_stop = t_stop.min(t + self.sys.params.event_step_s);
         }
-        // Close to the burst the state before the step is kept, so that the step can be
-        // redone to end at the burst itself: its instant then does not depend on Δt.
-        let saved = self.near_burst().then(|| self.solver.clone());
+        // Close to the burst or the ground the state before the step is kept, so that the
+        // step can be redone to end at the burst or the touchdown itself: the burst's instant
+        // then does not depend on Δt, and the train flies on from the touchdown.
+        let saved = (self.near_burst() || self.near_ground()).then(|| self.solver.clone());
         self.solver.step_until(&self.sys, t_stop)?;
         let mut now = self.time_s();
         if !self.deployed && now >= t_deploy - 1e-9 {
@@ -676,27 +705,14 @@ impl Flight {
         }
         let bi = self.sys.ball_index();
         let z_top = self.solver.positions()[bi + 2];
-        let (q, v) = (self.solver.positions(), self.solver.velocities());
-        let rate = Self::air_speed(&self.sys, q, v, now);
-        if self.sys.descent.is_none() && self.sys.line_break.is_some() {
-            // Broken loose before the burst: the radio falls alone.
+        if self.sys.descent.is_some() || self.sys.line_break.is_some() {
+            // After the burst, or broken loose before it: the radio may have landed.
             if let Some(landing) = self.touchdown() {
-                return Ok(self.land(landing, now));
+                return self.land(landing, saved, now);
             }
         }
-        if let Some(d) = &mut self.sys.descent {
-            // The travel grew at the rate the step assumed; the next step grows it at today's.
-            let inflating = d.parachute.is_some() && !d.parachute_open();
-            d.travel_m += d.travel_rate_mps * (now - d.travel_time_s);
-            d.travel_time_s = now;
-            d.travel_rate_mps = rate;
-            if inflating {
-                // The drag area moves fast while the canopy opens: refresh the Jacobian.
-                self.solver.invalidate_jacobian();
-            }
-            if let Some(landing) = self.touchdown() {
-                return Ok(self.land(landing, now));
-            }
+        if self.sys.descent.is_some() {
+            self.advance_travel(now);
             if !self.parachute_reported && self.sys.descent.is_some_and(|d| d.parachute_open()) {
                 self.parachute_reported = true;
                 return Ok(StepOutcome::ParachuteOpen {
@@ -748,15 +764,143 @@ impl Flight {
         Ok(StepOutcome::Advanced)
     }
 
-    /// Lays the radio on the ground at its touchdown; `now` is the end of the last slab.
-    fn land(&mut self, landing: Landing, now: f64) -> StepOutcome {
+    /// The parachute's travel through the air up to `now` (the end of the last slab): it grew
+    /// at the rate the slab assumed; the next slab grows it at the present one.
+    fn advance_travel(&mut self, now: f64) {
+        let (q, v) = (self.solver.positions(), self.solver.velocities());
+        let rate = Self::air_speed(&self.sys, q, v, now);
+        if let Some(d) = &mut self.sys.descent {
+            let inflating = d.parachute.is_some() && !d.parachute_open();
+            d.travel_m += d.travel_rate_mps * (now - d.travel_time_s);
+            d.travel_time_s = now;
+            d.travel_rate_mps = rate;
+            if inflating {
+                // The drag area moves fast while the canopy opens: refresh the Jacobian.
+                self.solver.invalidate_jacobian();
+            }
+        }
+    }
+
+    /// Whether the radio may reach the ground within the next slab (with a wide margin: the
+    /// slab is kept to be flown again to the touchdown).
+    fn near_ground(&self) -> bool {
+        if self.sys.descent.is_none() && self.sys.line_break.is_none() {
+            return false;
+        }
+        let (q, v) = (self.solver.positions(), self.solver.velocities());
+        let speed =
+            (v[RADIO] * v[RADIO] + v[RADIO + 1] * v[RADIO + 1] + v[RADIO + 2] * v[RADIO + 2])
+                .sqrt();
+        q[RADIO + 2] - self.sys.params.descent.ground_height_m
+            <= 1.0 + 2.0 * speed * self.sys.params.solver.dt_s
+    }
+
+    /// Lays the radio on the ground at its touchdown, found in the last slab (which ended at
+    /// `now`); `before` is the state before that slab. Until the next step the flight stands
+    /// at the touchdown, with the last slab as it was for the outputs up to there; the next
+    /// step flies the slab again to end at the touchdown, holds the radio there at rest and
+    /// lets the rest of the train fly on onto the ground ([`ground`]). Without a state to fly
+    /// again from, with nothing tied to the radio any more, or with no time to settle, the
+    /// whole train freezes at the touchdown instead.
+    fn land(
+        &mut self,
+        landing: Landing,
+        before: Option<TdgSolver>,
+        now: f64,
+    ) -> Result<StepOutcome, FlightError> {
+        // The radio as it lies, from the slab that found the touchdown.
         let mut snap = self.snapshot_at(landing.time_s);
         snap.radio.velocity_mps = [0.0; 3];
         snap.radio.acceleration_mps2 = [0.0; 3];
         snap.radio.angular_velocity_radps = [0.0; 3];
         snap.radio.position_m = landing.position_m;
-        self.ground = Some((landing, Box::new(snap), now));
-        StepOutcome::Landed(landing)
+        let settle =
+            self.sys.params.descent.ground.max_settling_s > 0.0 && self.tied_points().count() > 0;
+        let resume = before.filter(|_| settle).map(Box::new);
+        let frozen = resume.is_none().then(|| (Box::new(snap.clone()), now));
+        self.ground = Some(OnGround {
+            landing,
+            radio: snap.radio,
+            resume,
+            slow_since_s: None,
+            frozen,
+        });
+        Ok(StepOutcome::Landed(landing))
+    }
+
+    /// Flies the slab that found the touchdown again from `before`, to end there, and holds
+    /// the radio at rest where it landed, the ground under the train.
+    fn resume_from_touchdown(&mut self, before: TdgSolver) -> Result<(), FlightError> {
+        let on = self.ground.as_ref().expect("landed");
+        let (landing, e) = (on.landing, on.radio.orientation);
+        self.solver = before;
+        while self.solver.time() < landing.time_s - 1e-12 {
+            self.solver.step_until(&self.sys, landing.time_s)?;
+        }
+        self.advance_travel(self.solver.time());
+        self.sys.ground = Some(Contact {
+            height_m: self.sys.params.descent.ground_height_m,
+            friction: self.sys.params.descent.ground.friction_coefficient,
+        });
+        let (mut q, mut v) = (
+            self.solver.positions().to_vec(),
+            self.solver.velocities().to_vec(),
+        );
+        let norm = e.iter().map(|x| x * x).sum::<f64>().sqrt();
+        q[RADIO..RADIO + 3].copy_from_slice(&landing.position_m);
+        q[RADIO + 3..RADIO + 7].copy_from_slice(&e.map(|x| x / norm));
+        v[RADIO..RADIO + 7].fill(0.0);
+        self.solver.set_state(&self.sys, &q, &v)?;
+        Ok(())
+    }
+
+    /// The first coordinate of every point still tied to the radio through the line (every
+    /// string node and payload and the top body, unless the line broke: those below the
+    /// break).
+    fn tied_points(&self) -> impl Iterator<Item = usize> + '_ {
+        let n = self.sys.n_el;
+        let (last_node, top) = match self.sys.line_break {
+            // Node k hangs from the radio's side of element k − 1.
+            Some(b) => (b.element.min(n - 1), false),
+            None => (n - 1, true),
+        };
+        (1..=last_node)
+            .map(|k| self.sys.node(k))
+            .chain(top.then(|| self.sys.ball_index()))
+    }
+
+    /// One slab of the train coming to rest on the ground after the touchdown; at rest, or
+    /// at the settling bound, the train is frozen as it lies.
+    fn settle(&mut self) -> Result<StepOutcome, FlightError> {
+        let p = self.sys.params.descent.ground;
+        let landing = self.ground.as_ref().expect("on the ground").landing;
+        let t = self.solver.time();
+        let mut t_stop = self.pending_wind.first().map_or(f64::INFINITY, |w| w.0);
+        t_stop = t_stop.min(landing.time_s + p.max_settling_s);
+        if t < self.refine_until_s {
+            t_stop = t_stop.min(t + self.sys.params.event_step_s);
+        }
+        self.solver.step_until(&self.sys, t_stop)?;
+        let now = self.solver.time();
+        self.advance_travel(now);
+        let v = self.solver.velocities();
+        let speed = self
+            .tied_points()
+            .map(|i| (v[i] * v[i] + v[i + 1] * v[i + 1] + v[i + 2] * v[i + 2]).sqrt())
+            .fold(0.0, f64::max);
+        let at_rest = self
+            .ground
+            .as_mut()
+            .expect("on the ground")
+            .at_rest(now, speed, &p);
+        if at_rest {
+            let mut snap = self.snapshot();
+            snap.ball.velocity_mps = [0.0; 3];
+            snap.ball.acceleration_mps2 = [0.0; 3];
+            snap.ball.angular_velocity_radps = [0.0; 3];
+            self.ground.as_mut().expect("on the ground").frozen = Some((Box::new(snap), now));
+        }
+        Ok(StepOutcome::Advanced)
     }
 
     /// Breaks the line at `t` (the solver's time): the element carries nothing from now on,
@@ -927,11 +1071,15 @@ impl Flight {
 
     /// Everything observable at [`Flight::time_s`].
     pub fn snapshot(&self) -> Snapshot {
-        if let Some((_, snap, t)) = &self.ground {
+        if let Some((snap, t)) = self.ground.as_ref().and_then(|g| g.frozen.as_ref()) {
             return Snapshot {
                 time_s: *t,
                 ..(**snap).clone()
             };
+        }
+        if let Some(g) = self.ground.as_ref().filter(|g| g.resume.is_some()) {
+            // Standing at the touchdown, the last slab beyond it.
+            return self.snapshot_at(g.landing.time_s);
         }
         let (t, q, v) = (
             self.time_s(),
@@ -945,8 +1093,8 @@ impl Flight {
     /// Everything observable at `t_s` inside the last slab (clamped to it), from the slab's
     /// solution polynomials, so outputs land on their own instants whatever the step.
     pub fn snapshot_at(&self, t_s: f64) -> Snapshot {
-        if let Some((landing, snap, t)) = &self.ground {
-            if t_s >= landing.time_s {
+        if let Some((snap, t)) = self.ground.as_ref().and_then(|g| g.frozen.as_ref()) {
+            if t_s >= snap.time_s {
                 return Snapshot {
                     time_s: t_s.min(*t),
                     ..(**snap).clone()
@@ -1002,10 +1150,15 @@ impl Flight {
         let zb = q[bi + 2];
         let air = sys.params.atmosphere.air(zb);
         let vol: f64 = sys.ball_volume(zb);
+        let radio = match &self.ground {
+            // The radio as it lies (its rows hold it there).
+            Some(g) if t >= g.landing.time_s => g.radio,
+            _ => self.body_state(RADIO, q, v, a),
+        };
         Snapshot {
             time_s: t,
             ball: self.body_state(bi, q, v, a),
-            radio: self.body_state(RADIO, q, v, a),
+            radio,
             string_nodes_m: nodes,
             tensions_n: tensions,
             string_length_m: len,
@@ -1018,12 +1171,12 @@ impl Flight {
     /// The radio at time `t_s` inside the last slab (clamped to it), from the slab's solution
     /// polynomials: the downlink samples its sensors from this.
     pub fn radio_at(&self, t_s: f64) -> RadioSample {
-        if let Some((landing, snap, t)) = &self.ground {
-            if t_s >= landing.time_s {
-                let g = self.sys.params.atmosphere.gravity(snap.radio.position_m[2]);
+        if let Some(on) = &self.ground {
+            if t_s >= on.landing.time_s {
+                let g = self.sys.params.atmosphere.gravity(on.radio.position_m[2]);
                 return RadioSample {
-                    time_s: t_s.min(*t),
-                    body: snap.radio,
+                    time_s: t_s.min(self.time_s()),
+                    body: on.radio,
                     specific_force_mps2: [0.0, 0.0, g],
                 };
             }
@@ -1070,7 +1223,10 @@ mod tests {
             position_m: [0.0; 3],
             touchdown_speed_mps: 0.0,
         };
-        assert!(matches!(f.land(landing, t), StepOutcome::Landed(_)));
+        assert!(matches!(
+            f.land(landing, None, t).unwrap(),
+            StepOutcome::Landed(_)
+        ));
         for k in 0..1000 {
             let at = f.time_s();
             f.set_wind(Wind::calm(), at);

@@ -287,6 +287,9 @@ pub struct FlightSystem {
     pub(crate) wake: Option<crate::physics::wake::Wake>,
     /// The broken string element, once the line has broken ([`super::failure`]).
     pub(crate) line_break: Option<super::failure::LineBreak>,
+    /// After the radio's touchdown: the ground under the train, the radio held
+    /// ([`super::ground`]).
+    pub(crate) ground: Option<super::ground::Contact>,
 }
 
 pub(crate) const RADIO: usize = 0;
@@ -485,7 +488,7 @@ impl FlightSystem {
             return [[T::from(0.0); 3]; 2];
         }
         let d = sub(pb[0], pa[0]);
-        let l = dot(d, d).sqrt();
+        let l = super::ground::chord_length(self.ground.as_ref(), dot(d, d));
         let nvec = scale(d, l.recip());
         let s = string_tension(l / l0 - 1.0, sp.axial_stiffness_n);
         let f = scale(nvec, s); // on A, toward B
@@ -554,7 +557,7 @@ impl FlightSystem {
             None => ([0.0; 3], [0.0; 3]),
         });
         let d = sub(pb[0], pa[0]);
-        let l = dot(d, d).sqrt();
+        let l = super::ground::chord_length(self.ground.as_ref(), dot(d, d));
         let n = scale(d, l.recip());
         let st = string_tension(Dual64::new(l / l0 - 1.0, 1.0), sp.axial_stiffness_n);
         let (s, s1) = (st.re, st.eps);
@@ -740,9 +743,12 @@ impl FlightSystem {
         let g = self.params.atmosphere.gravity(x[0][2]);
         let zero = T::from(0.0);
         let extra = payload.map_or([zero; 3], |p| self.payload_load(t, x, p));
+        let ground = self
+            .ground
+            .map_or([zero; 3], |c| c.force(x[0][2], x[1], mass));
         std::array::from_fn(|c| {
             let grav = if c == 2 { -g * mass } else { zero };
-            x[2][c] * mass + (x[1][c] - v_next[c]) * flux - force[c] - grav - extra[c]
+            x[2][c] * mass + (x[1][c] - v_next[c]) * flux - force[c] - grav - extra[c] - ground[c]
         })
     }
 
@@ -814,6 +820,10 @@ impl FlightSystem {
         fpt: V3<T>,
         v_node1: V3<T>,
     ) -> [T; 7] {
+        if self.ground.is_some() {
+            // Landed: held at rest where it lies (q̈ = 0, from rest), the ground takes the rest.
+            return std::array::from_fn(|c| if c < 3 { k.xdd[c] } else { k.edd[c - 3] });
+        }
         self.body_rows(
             t,
             k,
@@ -864,6 +874,12 @@ impl FlightSystem {
             let area = dia * dia * (std::f64::consts::PI / 4.0);
             let u = sub(k.xd, self.wind.velocity(k.x, t));
             let f = wake.force(k.x[2], u, air.density_kgpm3, area);
+            for c in 0..3 {
+                r[c] -= f[c];
+            }
+        }
+        if let Some(g) = &self.ground {
+            let f = g.force(k.x[2], k.xd, parts.mass[2]);
             for c in 0..3 {
                 r[c] -= f[c];
             }
@@ -1016,6 +1032,9 @@ impl FlightSystem {
                     scatter(d, ia + c, f, -1.0, &cols);
                 }
             }
+            if let Some(g) = &self.ground {
+                g.linearize(d, ia, xk[0], xk[1], m);
+            }
             // d/d(q̈, q̇, q̇_next) of the lumped inertia and flux terms; gravity by altitude.
             let dg = self
                 .params
@@ -1121,8 +1140,11 @@ impl SecondOrderSystem for FlightSystem {
         }
         let bi = self.ball_index();
         let held = self.params.balloon.held_fixed;
+        let landed = self.ground.is_some();
         for c in 0..3 {
-            mdot.add(RADIO + c, RADIO + c, self.point_rate(&parts, 0));
+            if !landed {
+                mdot.add(RADIO + c, RADIO + c, self.point_rate(&parts, 0));
+            }
             if !held {
                 let z = x.q[bi + 2];
                 let zd = x.v[bi + 2];
@@ -1137,7 +1159,7 @@ impl SecondOrderSystem for FlightSystem {
         // Rotation rows: M = I·2E(ε) (rows 1–3) and I·τ²·εᵀ (row 4), linear in ε.
         let tau2 = self.tau_s * self.tau_s;
         for (i0, b) in [(RADIO, &self.radio), (bi, &self.ball)] {
-            if i0 == bi && held {
+            if (i0 == bi && held) || (i0 == RADIO && landed) {
                 continue;
             }
             let ed = [x.v[i0 + 3], x.v[i0 + 4], x.v[i0 + 5], x.v[i0 + 6]];

@@ -507,6 +507,40 @@ impl TdgSolver {
         self.start_valid = false;
     }
 
+    /// Replaces the state at the current time, for a system that changed there abruptly (a
+    /// body brought to rest by an event): positions and velocities as given, the
+    /// acceleration solved again from the system. The last slab stays, for sampling up to its
+    /// end; the next slab starts from the new state.
+    pub fn set_state<S: SecondOrderSystem>(
+        &mut self,
+        sys: &S,
+        q: &[f64],
+        v: &[f64],
+    ) -> Result<(), SolverError> {
+        if q.len() != self.n || v.len() != self.n {
+            return Err(SolverError::InitialState {
+                reason: format!(
+                    "expected {} coordinates, got q {} and v {}",
+                    self.n,
+                    q.len(),
+                    v.len()
+                ),
+            });
+        }
+        self.q.copy_from_slice(q);
+        self.v.copy_from_slice(v);
+        self.invalidate_jacobian();
+        self.initial_acceleration(sys)?;
+        let checked = if self.products == Some(true) {
+            self.start_state(sys)
+        } else {
+            self.start_derivatives(sys)
+        };
+        checked.map_err(|e| SolverError::InitialState {
+            reason: e.to_string(),
+        })
+    }
+
     /// Advances by one slab of (at most) the current length.
     pub fn step<S: SecondOrderSystem>(&mut self, sys: &S) -> Result<f64, SolverError> {
         self.step_until(sys, f64::INFINITY)

@@ -301,3 +301,90 @@ fn dual_payload_settles_deterministically() {
     assert_eq!(a.radio_outputs, b.radio_outputs);
     assert_eq!(a.settling_s.to_bits(), b.settling_s.to_bits());
 }
+
+/// Issue 9 through the twin: in the landing scenario the parachute comes down onto the ground
+/// after the touchdown while the sonde transmits for `downlink.after_landing_s` from the
+/// touchdown; every frame (before and after the touchdown) and the radio's state are those of
+/// the run that froze the whole train at the touchdown, bit for bit.
+#[test]
+fn the_twin_transmits_from_the_touchdown_as_before_while_the_train_settles() {
+    use sondetwin::cli::simulate::build_twin;
+    use sondetwin::twin::{Ended, Output};
+    let run = |overrides: &[&str]| {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("launch-config/scenarios/landing.yaml");
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        let loaded = sondetwin::config::load(&path, &overrides).unwrap();
+        let mut twin = build_twin(&loaded, 1_780_311_600.0).unwrap();
+        let mut out = Vec::new();
+        twin.advance_to(7200.0, &mut out).unwrap();
+        let Some(Ended::Landed { t_s, landing }) = twin.ended() else {
+            panic!("the flight did not end on the ground");
+        };
+        let after = loaded.config.downlink.after_landing_s;
+        (t_s, landing, after, out, twin.flight().at_rest_since_s())
+    };
+    let (t_end, landing, after, out, rest) = run(&[]);
+    let (t_end0, landing0, _, out0, _) = run(&["flight.descent.ground.max_settling_s=0"]);
+    assert_eq!(landing, landing0);
+    assert_eq!(
+        t_end,
+        landing.time_s + after,
+        "transmits from the touchdown"
+    );
+    assert_eq!(t_end, t_end0);
+    let rest = rest.expect("at rest before the flight ended");
+    println!(
+        "landing scenario: touchdown at {:.2} s, train at rest {:.1} s later, flight ended at \
+         {t_end:.2} s",
+        landing.time_s,
+        rest - landing.time_s
+    );
+    assert!(rest > landing.time_s && rest < t_end);
+    let frames = |out: &[Output]| {
+        out.iter()
+            .filter_map(|o| match o {
+                Output::Frame(f) => Some((f.t_s.to_bits(), f.frame.bytes.clone())),
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+    };
+    let (f, f0) = (frames(&out), frames(&out0));
+    assert!(
+        f.len() as f64 > landing.time_s + after - 2.0,
+        "{} frames",
+        f.len()
+    );
+    assert!(f == f0, "the frames changed");
+    let states = |out: &[Output]| {
+        out.iter()
+            .filter_map(|o| match o {
+                Output::State(s) => Some((**s).clone()),
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+    };
+    let (s, s0) = (states(&out), states(&out0));
+    assert_eq!(s.len(), s0.len());
+    let h = 0.0;
+    for (k, (a, b)) in s.iter().zip(&s0).enumerate() {
+        // The last is the state at the end, stamped with the flight's clock, which after the
+        // rest steps on from there rather than from the touchdown's slab.
+        if k + 1 < s.len() {
+            assert_eq!(a.t_s.to_bits(), b.t_s.to_bits(), "state {k}");
+        }
+        assert_eq!(a.radio, b.radio, "radio state at {} s", a.t_s);
+        assert_eq!(a.radio_specific_force_mps2, b.radio_specific_force_mps2);
+        if a.t_s < landing.time_s {
+            assert_eq!(a.ball, b.ball, "before the touchdown at {} s", a.t_s);
+        }
+    }
+    let (last, last0) = (s.last().unwrap(), s0.last().unwrap());
+    println!(
+        "top body at the end: {:.3} m above the ground (frozen at the touchdown: {:.1} m)",
+        last.ball.position_m[2] - h,
+        last0.ball.position_m[2] - h
+    );
+    assert!(last.ball.position_m[2] - h < 0.01 && last.ball.position_m[2] - h > -0.01);
+    assert!(last0.ball.position_m[2] - h > 10.0);
+}

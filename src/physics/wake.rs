@@ -4,9 +4,14 @@
 //! 131, 1965). Modelled as a force on the balloon from its dynamic pressure q = ½ρ|u|², with u
 //! the velocity through the air, and its cross-section A:
 //!
-//! F = q·A·( C_L·sin φ·(cos ψ, sin ψ, 0) + C_D′·sin(φ + χ)·(−u/|u|) ),
+//! F = q·A·( C_L·sin φ·(e − (e·û)û) + r·C_D·sin(φ + χ)·(−û) ),  e = (cos ψ, sin ψ, 0), û = u/|u|,
 //!
-//! a side force in a vertical plane of azimuth ψ and a drag fluctuation along the flow. The
+//! a side force across the flow, in the vertical plane of azimuth ψ when the flow is vertical,
+//! and a drag fluctuation along the flow, a share r < 1 of the balloon's own C_D. The side
+//! force is kept across the flow so that it does no work against the relative velocity: taken
+//! horizontal whatever the flow, its C_L (0.25) exceeds the super-critical C_D (0.225), and a
+//! balloon blown sideways through the air (in a jet's gusts) was pushed on along its own
+//! relative velocity until it ran away and the solver failed. The
 //! phase advances with the distance risen, dφ/dz = 2π·St·(1 + ε(z))/D(z), so that in time it
 //! turns at f = St·ż/D, the shedding frequency, whatever the step size; ε(z) is a seeded
 //! first-order autoregressive drift of the frequency (correlation `phase_drift_length_m`,
@@ -215,10 +220,13 @@ impl Wake {
         let side = qa * phi.sin() * self.params.lift_coefficient;
         let along = qa * cd * (phi + self.offset_rad).sin() * self.params.drag_fluctuation_ratio
             / u2.sqrt();
+        // e − (e·û)û: the plane's horizontal direction with its part along the flow removed.
+        let (c, s) = (psi.cos(), psi.sin());
+        let eu = (c * u_mps[0] + s * u_mps[1]) / u2;
         [
-            side * psi.cos() - along * u_mps[0],
-            side * psi.sin() - along * u_mps[1],
-            -(along * u_mps[2]),
+            side * (c - eu * u_mps[0]) - along * u_mps[0],
+            side * (s - eu * u_mps[1]) - along * u_mps[1],
+            -(side * eu * u_mps[2]) - along * u_mps[2],
         ]
     }
 }
@@ -313,6 +321,19 @@ mod tests {
             // Along the flow (−u/|u| is +z): the wake's part against the drag's −drag.
             strongest = strongest.max(f[2]);
         }
+        // Across the flow the side force does no work against it, whatever the flow.
+        let u_side = [4.0, -3.0, -2.0];
+        let un = (29.0f64).sqrt();
+        let worst_power = (0..2000)
+            .map(|k| {
+                let f = w.force(k as f64 * 2.5, u_side, rho, area, 0.0);
+                ((f[0] * u_side[0] + f[1] * u_side[1] + f[2] * u_side[2]) / un).abs()
+            })
+            .fold(0.0f64, f64::max);
+        assert!(
+            worst_power < 1e-12,
+            "side force along the flow {worst_power} N"
+        );
         println!("largest wake force along the flow {strongest:.2} N, drag {drag:.2} N");
         assert!(
             strongest > 0.9 * drag && strongest < drag,

@@ -86,7 +86,7 @@ use crate::solver::{
     BandLu, Kinematics, Linearization, SecondOrderSystem, SolverError, SolverStats, TdgSolver,
 };
 use descent::Descent;
-use model::{Body, RADIO, axis, e_times};
+use model::{Body, RADIO, e_times, euler, symmetry_axis};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -914,14 +914,13 @@ impl Flight {
     }
 
     fn body_state(&self, i0: usize, q: &[f64], v: &[f64], a: &[f64]) -> BodyState {
-        let e = [q[i0 + 3], q[i0 + 4], q[i0 + 5], q[i0 + 6]];
-        let ed = [v[i0 + 3], v[i0 + 4], v[i0 + 5], v[i0 + 6]];
+        let e = euler(q, i0 + 3);
         BodyState {
             position_m: [q[i0], q[i0 + 1], q[i0 + 2]],
             velocity_mps: [v[i0], v[i0 + 1], v[i0 + 2]],
             acceleration_mps2: [a[i0], a[i0 + 1], a[i0 + 2]],
-            orientation: e,
-            angular_velocity_radps: e_times(&e, &ed),
+            orientation: e.coords.into(),
+            angular_velocity_radps: e_times(&e, &euler(v, i0 + 3)).into(),
         }
     }
 
@@ -971,8 +970,7 @@ impl Flight {
         let n = sys.n_el;
         let bi = sys.ball_index();
         let attach = |i0: usize, off: f64| {
-            let e = [q[i0 + 3], q[i0 + 4], q[i0 + 5], q[i0 + 6]];
-            let ax = axis(&e, &[0.0; 4], &[0.0; 4])[0];
+            let ax = symmetry_axis(&euler(q, i0 + 3));
             [
                 q[i0] + off * ax[0],
                 q[i0 + 1] + off * ax[1],

@@ -10,89 +10,82 @@ use crate::physics::balloon::Balloon;
 use crate::physics::drag::{DragLaw, cylinder_normal_cd, reynolds};
 use crate::physics::wind::Wind;
 use crate::solver::{BandMatrix, Kinematics, Linearization, SecondOrderSystem, SystemError};
+use nalgebra::{Matrix3, Quaternion, Vector3, Vector4};
 use num_dual::{Derivative, Dual64, DualSVec64};
 
-type V3<T> = [T; 3];
-
-#[inline]
-fn sub<T: Scalar>(a: V3<T>, b: V3<T>) -> V3<T> {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-#[inline]
-fn add<T: Scalar>(a: V3<T>, b: V3<T>) -> V3<T> {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-#[inline]
-fn scale<T: Scalar>(a: V3<T>, s: T) -> V3<T> {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-#[inline]
-fn dot<T: Scalar>(a: V3<T>, b: V3<T>) -> T {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-#[inline]
-fn cross<T: Scalar>(a: V3<T>, b: V3<T>) -> V3<T> {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
 /// |a| regularised at zero so that derivatives stay finite (1 µm/s).
 #[inline]
-fn norm_reg<T: Scalar>(a: V3<T>) -> T {
-    (dot(a, a) + 1e-12).sqrt()
+fn norm_reg<T: Scalar>(a: &Vector3<T>) -> T {
+    (a.dot(a) + 1e-12).sqrt()
 }
 
-/// The symmetric bilinear form B with T·e3 = B(ε, ε) (third column of eq. 2).
-fn axis_bilinear<T: Scalar>(a: &[T; 4], b: &[T; 4]) -> V3<T> {
-    [
-        a[0] * b[2] + a[2] * b[0] + a[1] * b[3] + a[3] * b[1],
-        a[1] * b[2] + a[2] * b[1] - a[0] * b[3] - a[3] * b[0],
-        -a[0] * b[0] - a[1] * b[1] + a[2] * b[2] + a[3] * b[3],
-    ]
+/// The Euler parameters ε = (ε1, ε2, ε3, ε4) at `s[i..i + 4]` as the quaternion
+/// ε4 + ε1·i + ε2·j + ε3·k (nalgebra stores a quaternion's coordinates in this order).
+pub(crate) fn euler<T: Scalar>(s: &[T], i: usize) -> Quaternion<T> {
+    Quaternion::from_vector(Vector4::from_column_slice(&s[i..i + 4]))
 }
 
-/// The symmetry axis T_i = T_i3 and its first two time derivatives.
-pub(crate) fn axis<T: Scalar>(e: &[T; 4], ed: &[T; 4], edd: &[T; 4]) -> [V3<T>; 3] {
+/// a·b summed in coordinate order, as the normalisation row has always summed it: nalgebra's
+/// `dot` adds a 4-vector pairwise (see [`axis_bilinear`] on why the order is held).
+fn dot_in_order<T: Scalar>(a: &Quaternion<T>, b: &Quaternion<T>) -> T {
+    a.coords.component_mul(&b.coords).sum()
+}
+
+/// The symmetric bilinear form B with T·e3 = B(ε, ε) (third column of eq. 2): the vector part
+/// of ½·(a ⊗ e3 ⊗ b̄ + b ⊗ e3 ⊗ ā), which is the quadratic form of eq. 2 also for |ε| ≠ 1, as
+/// inside a slab.
+///
+/// Written out rather than as nalgebra's quaternion products (a test holds the two equal):
+/// the products add the same terms in another order, and the radio's snatch on the string
+/// after the burst is so sensitive to round-off that with the products (here and in
+/// [`e_times`]) and nalgebra's pairwise sums for ε·ε its peak specific force at Δt = 0.1, 0.05
+/// and 0.025 s went from 90, 65, 62 to 146, 93, 156 m/s² (tests/flight_physics.rs,
+/// `radio_peak_specific_force_over_burst_plus_minus_30_s_agrees_at_the_finer_steps`).
+fn axis_bilinear<T: Scalar>(a: &Quaternion<T>, b: &Quaternion<T>) -> Vector3<T> {
+    let ([a1, a2, a3, a4], [b1, b2, b3, b4]): ([T; 4], [T; 4]) = (a.coords.into(), b.coords.into());
+    Vector3::new(
+        a1 * b3 + a3 * b1 + a2 * b4 + a4 * b2,
+        a2 * b3 + a3 * b2 - a1 * b4 - a4 * b1,
+        -a1 * b1 - a2 * b2 + a3 * b3 + a4 * b4,
+    )
+}
+
+/// The symmetry axis T_i3 = T(ε)·e3 (eq. 2).
+pub(crate) fn symmetry_axis<T: Scalar>(e: &Quaternion<T>) -> Vector3<T> {
+    axis_bilinear(e, e)
+}
+
+/// The symmetry axis T_i3 and its first two time derivatives.
+pub(crate) fn axis<T: Scalar>(
+    e: &Quaternion<T>,
+    ed: &Quaternion<T>,
+    edd: &Quaternion<T>,
+) -> [Vector3<T>; 3] {
     let two = T::from(2.0);
-    let d = scale(axis_bilinear(e, ed), two);
-    let dd = add(
-        scale(axis_bilinear(e, edd), two),
-        scale(axis_bilinear(ed, ed), two),
-    );
-    [axis_bilinear(e, e), d, dd]
+    let d = axis_bilinear(e, ed) * two;
+    let dd = axis_bilinear(e, edd) * two + axis_bilinear(ed, ed) * two;
+    [symmetry_axis(e), d, dd]
 }
 
-/// ω = 2·E·ε̇ (first three rows of eq. 3) and 2·E·ε̈.
-pub(crate) fn e_times<T: Scalar>(e: &[T; 4], x: &[T; 4]) -> V3<T> {
-    [
-        (e[3] * x[0] - e[2] * x[1] + e[1] * x[2] - e[0] * x[3]) * 2.0,
-        (e[2] * x[0] + e[3] * x[1] - e[0] * x[2] - e[1] * x[3]) * 2.0,
-        (-e[1] * x[0] + e[0] * x[1] + e[3] * x[2] - e[2] * x[3]) * 2.0,
-    ]
+/// ω = 2·E(ε)·ε̇ (first three rows of eq. 3), the vector part of 2·ε̇ ⊗ ε̄, and 2·E(ε)·ε̈;
+/// written out in the order of eq. 3 (see [`axis_bilinear`]).
+pub(crate) fn e_times<T: Scalar>(e: &Quaternion<T>, x: &Quaternion<T>) -> Vector3<T> {
+    let ([e1, e2, e3, e4], [x1, x2, x3, x4]): ([T; 4], [T; 4]) = (e.coords.into(), x.coords.into());
+    Vector3::new(
+        (e4 * x1 - e3 * x2 + e2 * x3 - e1 * x4) * 2.0,
+        (e3 * x1 + e4 * x2 - e1 * x3 - e2 * x4) * 2.0,
+        (-e2 * x1 + e1 * x2 + e4 * x3 - e3 * x4) * 2.0,
+    )
 }
 
-/// Rotation matrix T(ε) of eq. 2 (body → inertial), f64.
-pub fn rotation(e: &[f64; 4]) -> [[f64; 3]; 3] {
-    let [e1, e2, e3, e4] = *e;
-    [
-        [
-            e1 * e1 - e2 * e2 - e3 * e3 + e4 * e4,
-            2.0 * (e1 * e2 - e3 * e4),
-            2.0 * (e1 * e3 + e2 * e4),
-        ],
-        [
-            2.0 * (e1 * e2 + e3 * e4),
-            -e1 * e1 + e2 * e2 - e3 * e3 + e4 * e4,
-            2.0 * (e2 * e3 - e1 * e4),
-        ],
-        [
-            2.0 * (e1 * e3 - e2 * e4),
-            2.0 * (e2 * e3 + e1 * e4),
-            -e1 * e1 - e2 * e2 + e3 * e3 + e4 * e4,
-        ],
-    ]
+/// Rotation matrix T(ε) of eq. 2 (body → inertial), f64: v ↦ ε ⊗ v ⊗ ε̄, column by column.
+pub fn rotation(e: &Quaternion<f64>) -> Matrix3<f64> {
+    let column = |v: Vector3<f64>| (e * Quaternion::from_imag(v) * e.conjugate()).imag();
+    Matrix3::from_columns(&[
+        column(Vector3::x()),
+        column(Vector3::y()),
+        column(Vector3::z()),
+    ])
 }
 
 /// Width δ of the strain band above zero in which the tension-only law S = EA·max(ε, 0) is
@@ -120,7 +113,7 @@ pub fn string_tension<T: Scalar>(strain: T, axial_stiffness_n: f64) -> T {
 }
 
 /// Position, velocity and acceleration of a point.
-type PointK<T> = [V3<T>; 3];
+type PointK<T> = [Vector3<T>; 3];
 
 /// The per-instant constants of the chain: the top line's share, the only one that changes.
 struct InstantParts {
@@ -133,8 +126,8 @@ struct InstantParts {
     l0: f64,
 }
 
-fn get3<T: Copy>(s: &[T], i: usize) -> V3<T> {
-    [s[i], s[i + 1], s[i + 2]]
+fn get3<T: Scalar>(s: &[T], i: usize) -> Vector3<T> {
+    Vector3::from_column_slice(&s[i..i + 3])
 }
 fn get7<T: Copy>(s: &[T], i: usize) -> [T; 7] {
     std::array::from_fn(|k| s[i + k])
@@ -142,31 +135,23 @@ fn get7<T: Copy>(s: &[T], i: usize) -> [T; 7] {
 
 /// A body's centre kinematics, axis, and attachment-point kinematics.
 pub(crate) struct BodyK<T> {
-    x: V3<T>,
-    xd: V3<T>,
-    xdd: V3<T>,
-    e: [T; 4],
-    ed: [T; 4],
-    edd: [T; 4],
-    axis: [V3<T>; 3],
+    x: Vector3<T>,
+    xd: Vector3<T>,
+    xdd: Vector3<T>,
+    e: Quaternion<T>,
+    ed: Quaternion<T>,
+    edd: Quaternion<T>,
+    axis: [Vector3<T>; 3],
     p: PointK<T>,
 }
 
 /// Kinematics of body `b` from its seven coordinates (x, ε) and their rates.
 fn body_kinematics<T: Scalar>(b: &Body, q: [T; 7], v: [T; 7], a: [T; 7]) -> BodyK<T> {
-    let (x, xd, xdd) = ([q[0], q[1], q[2]], [v[0], v[1], v[2]], [a[0], a[1], a[2]]);
-    let (e, ed, edd) = (
-        [q[3], q[4], q[5], q[6]],
-        [v[3], v[4], v[5], v[6]],
-        [a[3], a[4], a[5], a[6]],
-    );
+    let (x, xd, xdd) = (get3(&q, 0), get3(&v, 0), get3(&a, 0));
+    let (e, ed, edd) = (euler(&q, 3), euler(&v, 3), euler(&a, 3));
     let ax = axis(&e, &ed, &edd);
     let off = T::from(b.attach);
-    let p = [
-        add(x, scale(ax[0], off)),
-        add(xd, scale(ax[1], off)),
-        add(xdd, scale(ax[2], off)),
-    ];
+    let p = [x + ax[0] * off, xd + ax[1] * off, xdd + ax[2] * off];
     BodyK {
         x,
         xd,
@@ -182,6 +167,18 @@ fn body_kinematics<T: Scalar>(b: &Body, q: [T; 7], v: [T; 7], a: [T; 7]) -> Body
 /// Dual numbers with values `vals` seeded as directions `first..first + K` of N.
 fn seeded<const N: usize, const K: usize>(vals: [f64; K], first: usize) -> [DualSVec64<N>; K] {
     std::array::from_fn(|k| DualSVec64::<N>::from_re(vals[k]).derivative(first + k))
+}
+
+/// A point's kinematics on dual numbers seeded as directions `first..first + 9` of N.
+fn seeded_point<const N: usize>(x: &PointK<f64>, first: usize) -> PointK<DualSVec64<N>> {
+    std::array::from_fn(|k| {
+        Vector3::from_fn(|c, _| DualSVec64::<N>::from_re(x[k][c]).derivative(first + 3 * k + c))
+    })
+}
+
+/// The kinematics (x, ẋ, ẍ) of the chain point at coordinate i.
+fn point<T: Scalar>(q: &[T], v: &[T], a: &[T], i: usize) -> PointK<T> {
+    [get3(q, i), get3(v, i), get3(a, i)]
 }
 
 /// Which (global coordinate, kind 0 = q, 1 = q̇, 2 = q̈) each of N local directions is: groups
@@ -352,15 +349,29 @@ impl FlightSystem {
     }
 
     /// Aerodynamic force of eq. 6 on a body with drag area `cda`, relative velocity u, axis tt.
-    fn aero<T: Scalar>(&self, rho: T, cda: T, u: V3<T>, tt: V3<T>, kappa: f64) -> V3<T> {
-        let un = norm_reg(u);
-        let along = dot(u, tt) * (1.0 - kappa);
+    fn aero<T: Scalar>(
+        &self,
+        rho: T,
+        cda: T,
+        u: Vector3<T>,
+        tt: Vector3<T>,
+        kappa: f64,
+    ) -> Vector3<T> {
+        let un = norm_reg(&u);
+        let along = u.dot(&tt) * (1.0 - kappa);
         let f = rho * cda * un * (-0.5);
-        [
-            f * (u[0] * kappa + along * tt[0]),
-            f * (u[1] * kappa + along * tt[1]),
-            f * (u[2] * kappa + along * tt[2]),
-        ]
+        (u * T::from(kappa) + tt * along) * f
+    }
+
+    /// The air's velocity and material acceleration at x (the wind speaks arrays).
+    fn air_motion<T: Scalar>(&self, x: &Vector3<T>, t: f64) -> (Vector3<T>, Vector3<T>) {
+        let (w, dudt) = self.wind.velocity_and_material_acceleration((*x).into(), t);
+        (w.into(), dudt.into())
+    }
+
+    /// The air's velocity at x.
+    fn wind_at<T: Scalar>(&self, x: &Vector3<T>, t: f64) -> Vector3<T> {
+        self.wind.velocity((*x).into(), t).into()
     }
 
     /// Masses, their rates and the element rest length at time t.
@@ -434,7 +445,7 @@ impl FlightSystem {
 
     /// Air load on a payload besides its weight: buoyancy, drag, the air's inertial force
     /// (ρV + Δm)·Du/Dt, and −Δm·ẍ, N.
-    fn payload_load<T: Scalar>(&self, t: f64, x: &PointK<T>, p: &PayloadParams) -> V3<T> {
+    fn payload_load<T: Scalar>(&self, t: f64, x: &PointK<T>, p: &PayloadParams) -> Vector3<T> {
         let air = self.air(x[0][2]);
         let vol = T::from(p.volume_m3);
         let added = T::from(p.added_mass_kg);
@@ -442,17 +453,14 @@ impl FlightSystem {
         let g = self.params.atmosphere.gravity(x[0][2]);
         let zero = T::from(0.0);
         let (drag, fair) = if self.params.aerodynamics {
-            let (w, dudt) = self.wind.velocity_and_material_acceleration(x[0], t);
-            let u = sub(x[1], w);
-            let f = air.density_kgpm3 * norm_reg(u) * (-0.5 * p.drag_area_m2);
-            (scale(u, f), scale(dudt, buoy + added))
+            let (w, dudt) = self.air_motion(&x[0], t);
+            let u = x[1] - w;
+            let f = air.density_kgpm3 * norm_reg(&u) * (-0.5 * p.drag_area_m2);
+            (u * f, dudt * (buoy + added))
         } else {
-            ([zero; 3], [zero; 3])
+            (Vector3::zeros(), Vector3::zeros())
         };
-        std::array::from_fn(|c| {
-            let up = if c == 2 { buoy * g } else { zero };
-            up + drag[c] + fair[c] - added * x[2][c]
-        })
+        Vector3::new(zero, zero, buoy * g) + drag + fair - x[2] * added
     }
 
     /// Forces of one string element on its ends A and B (tension, drag, added mass), from the
@@ -464,10 +472,8 @@ impl FlightSystem {
         (sp, l0): (&StringParams, f64),
         pa: &PointK<T>,
         pb: &PointK<T>,
-    ) -> [V3<T>; 2] {
-        self.element_forces_in(element, (sp, l0), pa, pb, |mid| {
-            self.wind.velocity_and_material_acceleration(mid, t)
-        })
+    ) -> [Vector3<T>; 2] {
+        self.element_forces_in(element, (sp, l0), pa, pb, |mid| self.air_motion(&mid, t))
     }
 
     /// [`Self::element_forces`] with the air's velocity and material acceleration at the
@@ -479,26 +485,26 @@ impl FlightSystem {
         (sp, l0): (&StringParams, f64),
         pa: &PointK<T>,
         pb: &PointK<T>,
-        air_motion: impl FnOnce(V3<T>) -> (V3<T>, V3<T>),
-    ) -> [V3<T>; 2] {
+        air_motion: impl FnOnce(Vector3<T>) -> (Vector3<T>, Vector3<T>),
+    ) -> [Vector3<T>; 2] {
         if !super::failure::carries_force(self.line_break, element) {
-            return [[T::from(0.0); 3]; 2];
+            return [Vector3::zeros(); 2];
         }
-        let d = sub(pb[0], pa[0]);
-        let l = dot(d, d).sqrt();
-        let nvec = scale(d, l.recip());
+        let d = pb[0] - pa[0];
+        let l = d.dot(&d).sqrt();
+        let nvec = d * l.recip();
         let s = string_tension(l / l0 - 1.0, sp.axial_stiffness_n);
-        let f = scale(nvec, s); // on A, toward B
+        let f = nvec * s; // on A, toward B
         if !self.params.aerodynamics {
-            return [f, scale(f, T::from(-1.0))];
+            return [f, -f];
         }
-        let mid = scale(add(pa[0], pb[0]), T::from(0.5));
+        let mid = (pa[0] + pb[0]) * T::from(0.5);
         let air = self.params.atmosphere.air(mid[2]);
         let (w, dudt) = air_motion(mid);
-        let u = sub(scale(add(pa[1], pb[1]), T::from(0.5)), w);
-        let ut = scale(nvec, dot(u, nvec));
-        let un = sub(u, ut);
-        let unm = norm_reg(un);
+        let u = (pa[1] + pb[1]) * T::from(0.5) - w;
+        let ut = nvec * u.dot(&nvec);
+        let un = u - ut;
+        let unm = norm_reg(&un);
         let cd = match sp.normal_cd {
             Some(c) => T::from(c),
             None => cylinder_normal_cd(reynolds(
@@ -508,9 +514,9 @@ impl FlightSystem {
                 air.viscosity_pas,
             )),
         };
-        let acc = scale(add(pa[2], pb[2]), T::from(0.5));
-        let an = sub(acc, scale(nvec, dot(acc, nvec)));
-        let air_an = sub(dudt, scale(nvec, dot(dudt, nvec)));
+        let acc = (pa[2] + pb[2]) * T::from(0.5);
+        let an = acc - nvec * acc.dot(&nvec);
+        let air_an = dudt - nvec * dudt.dot(&nvec);
         let skin = air.viscosity_pas * (sp.skin_friction_k * std::f64::consts::PI * sp.diameter_m);
         let drag = cd * air.density_kgpm3 * unm * (0.5 * sp.diameter_m);
         let am = air.density_kgpm3 * (std::f64::consts::PI * sp.diameter_m * sp.diameter_m / 4.0);
@@ -518,10 +524,8 @@ impl FlightSystem {
         let half = l * 0.5;
         // Inertia of the air across the string: (ρA + Δm)·(Du/Dt)ₙ − Δm·ẍₙ with the displaced
         // air ρA = Δm = ρπD²/4 per length (a cylinder's added-mass coefficient 1).
-        let load: V3<T> = std::array::from_fn(|c| {
-            -(skin * ut[c] + drag * un[c] + am * (an[c] - air_an[c] * 2.0)) * half
-        });
-        [add(load, f), sub(load, f)]
+        let load = -(ut * skin + un * drag + (an - air_an * T::from(2.0)) * am) * half;
+        [load + f, load - f]
     }
 
     /// [`Self::element_forces`] with its exact derivatives with respect to the element's 18
@@ -540,40 +544,41 @@ impl FlightSystem {
         (sp, l0): (&StringParams, f64),
         pa: &PointK<f64>,
         pb: &PointK<f64>,
-    ) -> ([V3<f64>; 2], [[[f64; 18]; 3]; 2]) {
+    ) -> ([Vector3<f64>; 2], [[[f64; 18]; 3]; 2]) {
         if !super::failure::carries_force(self.line_break, element) {
-            return ([[0.0; 3]; 2], [[[0.0; 18]; 3]; 2]);
+            return ([Vector3::zeros(); 2], [[[0.0; 18]; 3]; 2]);
         }
         // One pass over the field: the wind, the air's acceleration, their gradients.
         let jet = self
             .params
             .aerodynamics
-            .then(|| self.wind.jet(scale(add(pa[0], pb[0]), 0.5), t, true));
+            .then(|| self.wind.jet(((pa[0] + pb[0]) * 0.5).into(), t, true));
         let forces = self.element_forces_in(element, (sp, l0), pa, pb, |_| match &jet {
-            Some(j) => (j.velocity, j.material_acceleration()),
-            None => ([0.0; 3], [0.0; 3]),
+            Some(j) => (j.velocity.into(), j.material_acceleration().into()),
+            None => (Vector3::zeros(), Vector3::zeros()),
         });
-        let d = sub(pb[0], pa[0]);
-        let l = dot(d, d).sqrt();
-        let n = scale(d, l.recip());
+        let d = pb[0] - pa[0];
+        let l = d.dot(&d).sqrt();
+        let n = d * l.recip();
         let st = string_tension(Dual64::new(l / l0 - 1.0, 1.0), sp.axial_stiffness_n);
         let (s, s1) = (st.re, st.eps);
         let aero = self.params.aerodynamics.then(|| {
             let dia = sp.diameter_m;
-            let mid = scale(add(pa[0], pb[0]), 0.5);
+            let mid = (pa[0] + pb[0]) * 0.5;
             let air = self.params.atmosphere.air(Dual64::new(mid[2], 1.0));
             let (rho, mu) = (air.density_kgpm3.re, air.viscosity_pas.re);
             let (drho, dmu) = (air.density_kgpm3.eps, air.viscosity_pas.eps);
             let jet = jet.expect("taken whenever the air acts");
-            let w = jet.velocity;
-            let wj = jet.gradient;
-            let air_a = jet.material_acceleration();
-            let air_aj = jet.material_acceleration_gradient();
-            let u = sub(scale(add(pa[1], pb[1]), 0.5), w);
-            let su = dot(u, n);
-            let ut = scale(n, su);
-            let un = sub(u, ut);
-            let unm = norm_reg(un);
+            let w = Vector3::from(jet.velocity);
+            // The jet's gradients are arrays of rows; nalgebra's arrays are columns.
+            let wj = Matrix3::from(jet.gradient).transpose();
+            let air_a = Vector3::from(jet.material_acceleration());
+            let air_aj = Matrix3::from(jet.material_acceleration_gradient()).transpose();
+            let u = (pa[1] + pb[1]) * 0.5 - w;
+            let su = u.dot(&n);
+            let ut = n * su;
+            let un = u - ut;
+            let unm = norm_reg(&un);
             let re = reynolds(rho, unm, dia, mu);
             let (cd, dcd) = match sp.normal_cd {
                 Some(c) => (c, 0.0),
@@ -582,17 +587,15 @@ impl FlightSystem {
                     (c.re, c.eps)
                 }
             };
-            let acc = scale(add(pa[2], pb[2]), 0.5);
-            let sa = dot(acc, n);
-            let an = sub(acc, scale(n, sa));
+            let acc = (pa[2] + pb[2]) * 0.5;
+            let sa = acc.dot(&n);
+            let an = acc - n * sa;
             let k1 = sp.skin_friction_k * std::f64::consts::PI * dia;
             let ka = std::f64::consts::PI * dia * dia / 4.0;
             let (skin, drag, am) = (mu * k1, cd * rho * unm * (0.5 * dia), rho * ka);
-            let sair = dot(air_a, n);
-            let air_an = sub(air_a, scale(n, sair));
-            let g: V3<f64> = std::array::from_fn(|c| {
-                skin * ut[c] + drag * un[c] + am * (an[c] - 2.0 * air_an[c])
-            });
+            let sair = air_a.dot(&n);
+            let air_an = air_a - n * sair;
+            let g = ut * skin + un * drag + (an - air_an * 2.0) * am;
             (
                 [
                     rho, mu, drho, dmu, unm, re, cd, dcd, su, sa, k1, ka, skin, drag, am, sair,
@@ -601,21 +604,21 @@ impl FlightSystem {
                 [wj, air_aj],
             )
         });
-        // Derivatives in the directions (d, midpoint, mean velocity, mean acceleration).
-        let mut local = [[[0.0; 12]; 3]; 2];
+        // Derivatives (columns) in the directions (d, midpoint, mean velocity, mean acceleration).
+        let mut local = [nalgebra::SMatrix::<f64, 3, 12>::zeros(); 2];
         for j in 0..12 {
             let unit = |k: usize| {
-                let mut e = [0.0; 3];
                 if j / 3 == k {
-                    e[j % 3] = 1.0;
+                    Vector3::ith(j % 3, 1.0)
+                } else {
+                    Vector3::zeros()
                 }
-                e
             };
             let (dd, dmid, dum, dacc) = (unit(0), unit(1), unit(2), unit(3));
-            let dl = dot(n, dd);
-            let dn = scale(sub(dd, scale(n, dl)), l.recip());
-            let df = add(scale(n, s1 * dl / l0), scale(dn, s));
-            let mut dload = [0.0; 3];
+            let dl = n.dot(&dd);
+            let dn = (dd - n * dl) * l.recip();
+            let df = n * (s1 * dl / l0) + dn * s;
+            let mut dload = Vector3::zeros();
             if let Some((sc, vecs, [wj, air_aj])) = &aero {
                 let [
                     rho,
@@ -636,44 +639,39 @@ impl FlightSystem {
                     sair,
                 ] = *sc;
                 let [u, ut, un, acc, an, g, air_a, air_an] = *vecs;
-                let dw: V3<f64> = std::array::from_fn(|i| dot(wj[i], dmid));
-                let du = sub(dum, dw);
-                let dsu = dot(dn, u) + dot(n, du);
-                let dut = add(scale(dn, su), scale(n, dsu));
-                let dun = sub(du, dut);
-                let dunm = dot(un, dun) / unm;
+                let du = dum - wj * dmid;
+                let dsu = dn.dot(&u) + n.dot(&du);
+                let dut = dn * su + n * dsu;
+                let dun = du - dut;
+                let dunm = un.dot(&dun) / unm;
                 let (drho, dmu) = (drho * dmid[2], dmu * dmid[2]);
                 let dre = sp.diameter_m * (drho * unm + rho * dunm) / mu - re * dmu / mu;
                 let dcd = dcd * dre;
                 let ddrag =
                     0.5 * sp.diameter_m * (dcd * rho * unm + cd * (drho * unm + rho * dunm));
                 let (dskin, dam) = (k1 * dmu, ka * drho);
-                let dsa = dot(dn, acc) + dot(n, dacc);
-                let dan = sub(dacc, add(scale(dn, sa), scale(n, dsa)));
-                let dair: V3<f64> = std::array::from_fn(|i| dot(air_aj[i], dmid));
-                let dsair = dot(dn, air_a) + dot(n, dair);
-                let dair_an = sub(dair, add(scale(dn, sair), scale(n, dsair)));
+                let dsa = dn.dot(&acc) + n.dot(&dacc);
+                let dan = dacc - (dn * sa + n * dsa);
+                let dair = air_aj * dmid;
+                let dsair = dn.dot(&air_a) + n.dot(&dair);
+                let dair_an = dair - (dn * sair + n * dsair);
                 let h = 0.5 * l;
-                for c in 0..3 {
-                    let dg = skin * dut[c]
-                        + dskin * ut[c]
-                        + drag * dun[c]
-                        + ddrag * un[c]
-                        + am * (dan[c] - 2.0 * dair_an[c])
-                        + dam * (an[c] - 2.0 * air_an[c]);
-                    dload[c] = -(0.5 * dl * g[c] + h * dg);
-                }
+                let dg = dut * skin
+                    + ut * dskin
+                    + dun * drag
+                    + un * ddrag
+                    + (dan - dair_an * 2.0) * am
+                    + (an - air_an * 2.0) * dam;
+                dload = -(g * (0.5 * dl) + dg * h);
             }
-            for c in 0..3 {
-                local[0][c][j] = dload[c] + df[c];
-                local[1][c][j] = dload[c] - df[c];
-            }
+            local[0].set_column(j, &(dload + df));
+            local[1].set_column(j, &(dload - df));
         }
         // Chain to the end kinematics: d = x_B − x_A, midpoint and means are halves.
         let mut jac = [[[0.0; 18]; 3]; 2];
         for (e, je) in jac.iter_mut().enumerate() {
             for (c, row) in je.iter_mut().enumerate() {
-                let lr = &local[e][c];
+                let lr = local[e].row(c);
                 for k in 0..3 {
                     row[k] = -lr[k] + 0.5 * lr[3 + k];
                     row[9 + k] = lr[k] + 0.5 * lr[3 + k];
@@ -698,7 +696,7 @@ impl FlightSystem {
         line: (&StringParams, f64),
         pa: &PointK<DualSVec64<N>>,
         pb: &PointK<DualSVec64<N>>,
-    ) -> [V3<DualSVec64<N>>; 2] {
+    ) -> [Vector3<DualSVec64<N>>; 2] {
         let re = |p: &PointK<DualSVec64<N>>| p.map(|v| v.map(|x| x.re));
         let (forces, jac) = self.element_jacobian(t, element, line, &re(pa), &re(pb));
         let inputs: [&DualSVec64<N>; 18] = std::array::from_fn(|j| {
@@ -709,7 +707,7 @@ impl FlightSystem {
             }
         });
         std::array::from_fn(|end| {
-            std::array::from_fn(|c| {
+            Vector3::from_fn(|c, _| {
                 let mut g = nalgebra::SVector::<f64, N>::zeros();
                 for (x, &dj) in inputs.iter().zip(&jac[end][c]) {
                     if dj != 0.0 {
@@ -731,19 +729,17 @@ impl FlightSystem {
         &self,
         t: f64,
         x: &PointK<T>,
-        v_next: V3<T>,
-        force: V3<T>,
+        v_next: Vector3<T>,
+        force: Vector3<T>,
         mass: f64,
         flux: f64,
         payload: Option<&PayloadParams>,
-    ) -> [T; 3] {
+    ) -> Vector3<T> {
         let g = self.params.atmosphere.gravity(x[0][2]);
         let zero = T::from(0.0);
-        let extra = payload.map_or([zero; 3], |p| self.payload_load(t, x, p));
-        std::array::from_fn(|c| {
-            let grav = if c == 2 { -g * mass } else { zero };
-            x[2][c] * mass + (x[1][c] - v_next[c]) * flux - force[c] - grav - extra[c]
-        })
+        let extra = payload.map_or(Vector3::zeros(), |p| self.payload_load(t, x, p));
+        let grav = Vector3::new(zero, zero, -g * mass);
+        x[2] * T::from(mass) + (x[1] - v_next) * T::from(flux) - force - grav - extra
     }
 
     /// The seven rows of a free body: translation (eq. 4), rotation rows 1–3 (eq. 5) and the
@@ -758,8 +754,8 @@ impl FlightSystem {
         added: T,
         volume: T,
         cda: T,
-        fpt: V3<T>,
-        flux_in: Option<(f64, V3<T>)>,
+        fpt: Vector3<T>,
+        flux_in: Option<(f64, Vector3<T>)>,
     ) -> [T; 7] {
         let atm = &self.params.atmosphere;
         let zero = T::from(0.0);
@@ -767,42 +763,31 @@ impl FlightSystem {
         let g = atm.gravity(k.x[2]);
         let buoy = air.density_kgpm3 * volume;
         let (fa, fair) = if self.params.aerodynamics {
-            let (w, dudt) = self.wind.velocity_and_material_acceleration(k.x, t);
-            let drag = self.aero(air.density_kgpm3, cda, sub(k.xd, w), k.axis[0], b.kappa);
+            let (w, dudt) = self.air_motion(&k.x, t);
+            let drag = self.aero(air.density_kgpm3, cda, k.xd - w, k.axis[0], b.kappa);
             // The air's inertial force: displaced air (Froude–Krylov) and added mass answer
             // the air's own acceleration, (ρV + Δm)·Du/Dt; −Δm·ẍ is on the left.
-            (drag, scale(dudt, buoy + added))
+            (drag, dudt * (buoy + added))
         } else {
-            ([zero; 3], [zero; 3])
+            (Vector3::zeros(), Vector3::zeros())
         };
-        let mut r = [zero; 7];
-        for c in 0..3 {
-            let grav = if c == 2 { (buoy - mass) * g } else { zero };
-            let mut rc = k.xdd[c] * (added + mass) - grav - fa[c] - fair[c] - fpt[c];
-            if let Some((fl, vin)) = flux_in {
-                rc += (k.xd[c] - vin[c]) * fl;
-            }
-            r[c] = rc;
+        let grav = Vector3::new(zero, zero, (buoy - mass) * g);
+        let mut lin = k.xdd * (added + mass) - grav - fa - fair - fpt;
+        if let Some((fl, vin)) = flux_in {
+            lin += (k.xd - vin) * T::from(fl);
         }
         // Moment about the mass centre: string force at the attachment, aero at d.
-        let y = scale(k.axis[0], T::from(b.attach));
-        let ms = cross(y, fpt);
-        let ma = cross(scale(k.axis[0], T::from(b.aero_offset)), fa);
-        let wdot = e_times(&k.e, &k.edd);
-        for c in 0..3 {
-            r[3 + c] = wdot[c] * b.inertia - ms[c] - ma[c];
-        }
-        let mut n2 = zero;
-        let mut ea = zero;
-        let mut vv = zero;
-        for j in 0..4 {
-            n2 += k.e[j] * k.e[j];
-            ea += k.e[j] * k.edd[j];
-            vv += k.ed[j] * k.ed[j];
-        }
+        let ms = (k.axis[0] * T::from(b.attach)).cross(&fpt);
+        let ma = (k.axis[0] * T::from(b.aero_offset)).cross(&fa);
+        let rot = e_times(&k.e, &k.edd) * T::from(b.inertia) - ms - ma;
         let tau2 = self.tau_s * self.tau_s;
-        r[6] = ((ea + vv) * tau2 + n2 - 1.0) * b.inertia;
-        r
+        let (ea, vv, n2) = (
+            dot_in_order(&k.e, &k.edd),
+            dot_in_order(&k.ed, &k.ed),
+            dot_in_order(&k.e, &k.e),
+        );
+        let norm = ((ea + vv) * tau2 + n2 - 1.0) * b.inertia;
+        [lin.x, lin.y, lin.z, rot.x, rot.y, rot.z, norm]
     }
 
     /// The radio's rows; `v_node1` is the velocity the payout flux arrives with.
@@ -811,8 +796,8 @@ impl FlightSystem {
         t: f64,
         parts: &InstantParts,
         k: &BodyK<T>,
-        fpt: V3<T>,
-        v_node1: V3<T>,
+        fpt: Vector3<T>,
+        v_node1: Vector3<T>,
     ) -> [T; 7] {
         self.body_rows(
             t,
@@ -833,7 +818,7 @@ impl FlightSystem {
         t: f64,
         parts: &InstantParts,
         k: &BodyK<T>,
-        fpt: V3<T>,
+        fpt: Vector3<T>,
         a: [T; 7],
     ) -> [T; 7] {
         if self.params.balloon.held_fixed {
@@ -849,8 +834,7 @@ impl FlightSystem {
         } else if self.params.aerodynamics {
             let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
             let area = dia * dia * (std::f64::consts::PI / 4.0);
-            let w = self.wind.velocity(k.x, t);
-            let speed = norm_reg(sub(k.xd, w));
+            let speed = norm_reg(&(k.xd - self.wind_at(&k.x, t)));
             let law: DragLaw = self.params.balloon.drag;
             law.cd(reynolds(air.density_kgpm3, speed, dia, air.viscosity_pas)) * area
         } else {
@@ -862,8 +846,8 @@ impl FlightSystem {
             // At the mass centre: no moment. Only an inflated balloon sheds the wake.
             let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
             let area = dia * dia * (std::f64::consts::PI / 4.0);
-            let u = sub(k.xd, self.wind.velocity(k.x, t));
-            let f = wake.force(k.x[2], u, air.density_kgpm3, area);
+            let u = k.xd - self.wind_at(&k.x, t);
+            let f = wake.force(k.x[2], u.into(), air.density_kgpm3, area);
             for c in 0..3 {
                 r[c] -= f[c];
             }
@@ -877,16 +861,12 @@ impl FlightSystem {
         let n_el = self.n_el;
         let parts = self.instant(t);
         let bi = self.ball_index();
-        let zero = T::from(0.0);
         let rk = body_kinematics(&self.radio, get7(q, RADIO), get7(v, RADIO), get7(a, RADIO));
         let bk = body_kinematics(&self.ball, get7(q, bi), get7(v, bi), get7(a, bi));
-        let node = |k: usize| {
-            let i = self.node(k);
-            [get3(q, i), get3(v, i), get3(a, i)]
-        };
+        let node = |k: usize| point(q, v, a, self.node(k));
         let mut pa = rk.p;
-        let mut from_left = [zero; 3];
-        let mut f_radio = [zero; 3];
+        let mut from_left = Vector3::zeros();
+        let mut f_radio = Vector3::zeros();
         for e in 0..n_el {
             let pb = if e + 1 == n_el { bk.p } else { node(e + 1) };
             let [fa, fb] = self.element_forces(t, e, self.element_line(&parts, e), &pa, &pb);
@@ -898,12 +878,12 @@ impl FlightSystem {
                     t,
                     &pa,
                     v_next,
-                    add(from_left, fa),
+                    from_left + fa,
                     self.point_mass(&parts, e),
                     self.flux(&parts, e),
                     self.point_payload[e].as_ref(),
                 );
-                r[self.node(e)..self.node(e) + 3].copy_from_slice(&rows);
+                r[self.node(e)..self.node(e) + 3].copy_from_slice(rows.as_slice());
             }
             from_left = fb;
             pa = pb;
@@ -927,7 +907,7 @@ impl FlightSystem {
         // Radio with element 0: radio (q, v, a) then node 1 (q, v, a).
         let cols_radio = layout::<30>(&[(RADIO, 7, 0b111), (nd(1), 3, 0b111)]);
         let cols_ball = layout::<30>(&[(nd(n_el - 1), 3, 0b111), (bi, 7, 0b111)]);
-        let mut from_left = [0.0; 3];
+        let mut from_left = Vector3::zeros();
         for e in 0..n_el {
             let last = e + 1 == n_el;
             if e == 0 {
@@ -938,11 +918,7 @@ impl FlightSystem {
                     seeded::<30, 7>(get7(v, RADIO), 7),
                     seeded::<30, 7>(get7(a, RADIO), 14),
                 );
-                let p1 = [
-                    seeded::<30, 3>(get3(q, i1), 21),
-                    seeded::<30, 3>(get3(v, i1), 24),
-                    seeded::<30, 3>(get3(a, i1), 27),
-                ];
+                let p1 = seeded_point::<30>(&point(q, v, a, i1), 21);
                 let line = self.element_line(&parts, 0);
                 let [fa, fb] = self.element_forces_chained(t, 0, line, &rk.p, &p1);
                 let rows = self.radio_rows(t, &parts, &rk, fa, p1[1]);
@@ -959,11 +935,7 @@ impl FlightSystem {
             // Element e: its force on node e (A) and on the next point (B).
             let ia = nd(e);
             let (fa_re, fb_re) = if last {
-                let pa = [
-                    seeded::<30, 3>(get3(q, ia), 0),
-                    seeded::<30, 3>(get3(v, ia), 3),
-                    seeded::<30, 3>(get3(a, ia), 6),
-                ];
+                let pa = seeded_point::<30>(&point(q, v, a, ia), 0);
                 let ba = seeded::<30, 7>(get7(a, bi), 23);
                 let bk = body_kinematics(
                     &self.ball,
@@ -981,12 +953,12 @@ impl FlightSystem {
                 for (c, f) in fa.iter().enumerate() {
                     scatter(d, ia + c, f, -1.0, &cols_ball);
                 }
-                (fa.map(|f| f.re), [0.0; 3])
+                (fa.map(|f| f.re), Vector3::zeros())
             } else {
                 let ib = nd(e + 1);
                 let cols = layout::<18>(&[(ia, 3, 0b111), (ib, 3, 0b111)]);
-                let pa = [get3(q, ia), get3(v, ia), get3(a, ia)];
-                let pb = [get3(q, ib), get3(v, ib), get3(a, ib)];
+                let pa = point(q, v, a, ia);
+                let pb = point(q, v, a, ib);
                 let line = self.element_line(&parts, e);
                 let ([fa, fb], jac) = self.element_jacobian(t, e, line, &pa, &pb);
                 for (je, row0) in jac.iter().zip([ia, ib]) {
@@ -998,20 +970,16 @@ impl FlightSystem {
             };
             // Node e's own rows: its kinematics and the velocity the payout flux brings.
             let next = if last { bi } else { nd(e + 1) };
-            let xk = [get3(q, ia), get3(v, ia), get3(a, ia)];
+            let xk = point(q, v, a, ia);
             let fl = self.flux(&parts, e);
             let m = self.point_mass(&parts, e);
             let payload = self.point_payload[e].as_ref();
-            let rows = self.node_rows(t, &xk, get3(v, next), add(from_left, fa_re), m, fl, payload);
-            r[ia..ia + 3].copy_from_slice(&rows);
+            let rows = self.node_rows(t, &xk, get3(v, next), from_left + fa_re, m, fl, payload);
+            r[ia..ia + 3].copy_from_slice(rows.as_slice());
             if let Some(p) = payload {
                 // The payload's air load by 9-lane duals over the node's own kinematics.
                 let cols = layout::<9>(&[(ia, 3, 0b111)]);
-                let xd = [
-                    seeded::<9, 3>(xk[0], 0),
-                    seeded::<9, 3>(xk[1], 3),
-                    seeded::<9, 3>(xk[2], 6),
-                ];
+                let xd = seeded_point::<9>(&xk, 0);
                 for (c, f) in self.payload_load(t, &xd, p).iter().enumerate() {
                     scatter(d, ia + c, f, -1.0, &cols);
                 }
@@ -1140,15 +1108,13 @@ impl SecondOrderSystem for FlightSystem {
             if i0 == bi && held {
                 continue;
             }
-            let ed = [x.v[i0 + 3], x.v[i0 + 4], x.v[i0 + 5], x.v[i0 + 6]];
+            let ed = euler(x.v, i0 + 3);
             for j in 0..4 {
-                let mut unit = [0.0; 4];
-                unit[j] = 1.0;
-                let col = e_times(&ed, &unit);
+                let col = e_times(&ed, &Quaternion::from_vector(Vector4::ith(j, 1.0)));
                 for (c, v) in col.iter().enumerate() {
                     mdot.add(i0 + 3 + c, i0 + 3 + j, b.inertia * v);
                 }
-                mdot.add(i0 + 6, i0 + 3 + j, b.inertia * tau2 * ed[j]);
+                mdot.add(i0 + 6, i0 + 3 + j, b.inertia * tau2 * ed.coords[j]);
             }
         }
     }
@@ -1161,17 +1127,14 @@ impl SecondOrderSystem for FlightSystem {
             return false;
         }
         for i0 in [RADIO, self.ball_index()] {
-            let e = [q[i0 + 3], q[i0 + 4], q[i0 + 5], q[i0 + 6]];
-            let ed = [v[i0 + 3], v[i0 + 4], v[i0 + 5], v[i0 + 6]];
-            let w = e_times(&e, &ed);
-            let n = e.iter().map(|x| x * x).sum::<f64>().sqrt();
-            let [e1, e2, e3, e4] = e.map(|x| x / n);
-            // Rows of E (eq. 3); ε̇ = ½·Eᵀ·(ω, 0) because E is orthogonal for |ε| = 1.
-            let rows = [[e4, -e3, e2, -e1], [e3, e4, -e1, -e2], [-e2, e1, e4, -e3]];
-            for j in 0..4 {
-                q[i0 + 3 + j] = [e1, e2, e3, e4][j];
-                v[i0 + 3 + j] = 0.5 * (rows[0][j] * w[0] + rows[1][j] * w[1] + rows[2][j] * w[2]);
-            }
+            let e = euler(q, i0 + 3);
+            let w = e_times(&e, &euler(v, i0 + 3));
+            let e = e / dot_in_order(&e, &e).sqrt();
+            // ε̇ = ½·(ω, 0) ⊗ ε, which is ½·Eᵀ(ε)·(ω, 0) (E is orthogonal for |ε| = 1) and
+            // inverts ω = 2·ε̇ ⊗ ε̄.
+            let ed = Quaternion::from_imag(w) * e * 0.5;
+            q[i0 + 3..i0 + 7].copy_from_slice(e.coords.as_slice());
+            v[i0 + 3..i0 + 7].copy_from_slice(ed.coords.as_slice());
         }
         true
     }
@@ -1181,6 +1144,113 @@ impl SecondOrderSystem for FlightSystem {
 mod tests {
     use super::*;
     use crate::flight::{Flight, FlightParams};
+    use num_dual::Dual2_64;
+
+    /// Euler parameters off unit length (|ε|² = 1.0329), as inside a slab, and two rates.
+    const E: [f64; 4] = [0.12, -0.31, 0.05, 0.95];
+    const ED: [f64; 4] = [0.4, 0.1, -0.7, 0.2];
+    const EDD: [f64; 4] = [-1.3, 0.6, 0.9, -0.5];
+
+    fn quat(e: [f64; 4]) -> Quaternion<f64> {
+        euler(&e, 0)
+    }
+
+    /// The written-out kernels are nalgebra's quaternion algebra, and [`rotation`], which is
+    /// that algebra, is T(ε) of eq. 2 entry by entry, for an ε off unit length.
+    #[test]
+    fn kernels_are_the_quaternion_products_and_eq_2() {
+        let (e, ed) = (quat(E), quat(ED));
+        let e3 = Quaternion::from_imag(Vector3::z());
+        let worst = |a: Vector3<f64>, b: Vector3<f64>| (a - b).abs().max();
+        let b_products =
+            ((e * e3 * ed.conjugate()).imag() + (ed * e3 * e.conjugate()).imag()) * 0.5;
+        let b = axis_bilinear(&e, &ed);
+        assert!(
+            worst(b, b_products) < 1e-15,
+            "B(ε, ε̇) {b} against {b_products}"
+        );
+        let w_product = (ed * e.conjugate()).imag() * 2.0;
+        let w = e_times(&e, &ed);
+        assert!(
+            worst(w, w_product) < 1e-15,
+            "2E(ε)ε̇ {w} against {w_product}"
+        );
+        let [e1, e2, e3, e4] = E;
+        let t_eq2 = Matrix3::new(
+            e1 * e1 - e2 * e2 - e3 * e3 + e4 * e4,
+            2.0 * (e1 * e2 - e3 * e4),
+            2.0 * (e1 * e3 + e2 * e4),
+            2.0 * (e1 * e2 + e3 * e4),
+            -e1 * e1 + e2 * e2 - e3 * e3 + e4 * e4,
+            2.0 * (e2 * e3 - e1 * e4),
+            2.0 * (e1 * e3 - e2 * e4),
+            2.0 * (e2 * e3 + e1 * e4),
+            -e1 * e1 - e2 * e2 + e3 * e3 + e4 * e4,
+        );
+        let t = rotation(&e);
+        assert!(
+            (t - t_eq2).abs().max() < 1e-15,
+            "T(ε) {t} against eq. 2 {t_eq2}"
+        );
+        let axis3 = symmetry_axis(&e);
+        assert!(worst(axis3, t.column(2).into()) < 1e-15, "axis {axis3}");
+        // For |ε| = 1, T(ε) is nalgebra's rotation of the quaternion ε4 + ε1·i + ε2·j + ε3·k.
+        let unit = nalgebra::UnitQuaternion::from_quaternion(e);
+        let r = rotation(unit.quaternion());
+        let r_na = unit.to_rotation_matrix().into_inner();
+        assert!(
+            (r - r_na).abs().max() < 1e-15,
+            "{r} against nalgebra {r_na}"
+        );
+    }
+
+    /// The projection puts ε on the unit sphere with ε·ε̇ = 0 and keeps ω.
+    #[test]
+    fn projection_keeps_the_angular_velocity() {
+        let f = Flight::new(FlightParams::paper_takeoff(), 5).unwrap();
+        let sys = f.system();
+        let n = sys.dim();
+        let (mut q, mut v) = (vec![0.0; n], vec![0.0; n]);
+        let bi = sys.ball_index();
+        for i0 in [RADIO, bi] {
+            q[i0 + 3..i0 + 7].copy_from_slice(&E);
+            v[i0 + 3..i0 + 7].copy_from_slice(&ED);
+        }
+        let w0 = e_times(&quat(E), &quat(ED));
+        assert!(sys.project_state(0.0, &mut q, &mut v));
+        for i0 in [RADIO, bi] {
+            let (e, ed) = (euler(&q, i0 + 3), euler(&v, i0 + 3));
+            assert!((e.norm() - 1.0).abs() < 1e-15, "|ε| = {}", e.norm());
+            assert!(e.dot(&ed).abs() < 1e-15, "ε·ε̇ = {}", e.dot(&ed));
+            let w = e_times(&e, &ed);
+            assert!((w - w0).abs().max() < 1e-14, "ω {w} against {w0}");
+        }
+    }
+
+    /// `axis` gives the first two time derivatives of the axis: along ε(t) with ε(0) = E,
+    /// ε̇(0) = ED, ε̈(0) = EDD, second-order duals of the axis of ε(t) agree.
+    #[test]
+    fn axis_rates_are_the_time_derivatives_of_the_axis() {
+        let path = euler(
+            &std::array::from_fn::<_, 4, _>(|k| Dual2_64::new(E[k], ED[k], EDD[k])),
+            0,
+        );
+        let jet = symmetry_axis(&path);
+        let [a, ad, add] = axis(&quat(E), &quat(ED), &quat(EDD));
+        for c in 0..3 {
+            for (got, want, what) in [
+                (a, jet[c].re, "T e3"),
+                (ad, jet[c].v1, "d/dt"),
+                (add, jet[c].v2, "d²/dt²"),
+            ] {
+                assert!(
+                    (got[c] - want).abs() < 1e-14,
+                    "{what}[{c}]: {} against {want}",
+                    got[c]
+                );
+            }
+        }
+    }
 
     impl FlightSystem {
         /// The former whole-residual Jacobian: 3(2w + 1) banded-seeded `Dual64` passes.

@@ -17,12 +17,16 @@ radiosonde_twin:
       wind:
         kind: default            # boundary layer + jet stream aloft
         # The motion real telemetry shows, calibrated with `sondetwin compare` on the three
-        # shared RS41 flights: anisotropic gusts (vertical rms 0.45 of the horizontal),
-        # vertical air motion by height, and the balloon's wake (below).
-        gusts: {enabled: true, sigma_mps: 1.7, vertical_ratio: 0.45}
+        # shared RS41 flights: anisotropic gusts carried by the wind (vertical rms 0.3 of the
+        # horizontal, weaker in the stratosphere: 0.3 of it above 25 km), vertical air motion
+        # by height, and the balloon's wake (below).
+        gusts: {enabled: true, sigma_mps: 1.5, vertical_ratio: 0.3, aloft_ratio: 0.3}
         vertical: {enabled: true}
       balloon:
-        wake: {enabled: true, lift_coefficient: 0.25, drag_fluctuation_ratio: 0.6}
+        wake: {enabled: true, lift_coefficient: 0.25, drag_fluctuation_ratio: 0.65}
+        # Latex of shear modulus 0.5 MPa (natural rubber: 0.3-1 MPa): its superpressure
+        # slows the climb near burst as the shared flights do.
+        model: {gas: {film: {shear_modulus_pa: 5.0e5}}}
     downlink:
       serial: auto               # a fresh serial per run (seed + launch second); or e.g. S2000001
       tx_frequency_mhz: 402.5

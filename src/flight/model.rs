@@ -741,9 +741,9 @@ impl FlightSystem {
         let g = self.params.atmosphere.gravity(x[0][2]);
         let zero = T::from(0.0);
         let extra = payload.map_or(Vector3::zeros(), |p| self.payload_load(t, x, p));
-        let ground = self
-            .ground
-            .map_or(Vector3::zeros(), |c| c.force(x[0][2], x[1].into(), mass).into());
+        let ground = self.ground.map_or(Vector3::zeros(), |c| {
+            c.force(x[0][2], x[1].into(), mass).into()
+        });
         let grav = Vector3::new(zero, zero, -g * mass);
         x[2] * T::from(mass) + (x[1] - v_next) * T::from(flux) - force - grav - extra - ground
     }

@@ -103,20 +103,18 @@ fn shared_flights_reproduce_the_readme_band_figures() {
 /// between 8 and 16 km (0.35–0.70). It flies the default flight once, to the burst (the bands
 /// are of the ascent).
 ///
-/// Not met yet, so ignored (run it with `--ignored` to see the bands): the calibration predates
-/// the air's acceleration on the ball (last run: vertical std ×1.68 and ×1.47 at 2–5 and 5–10
-/// km, east std ×2.80 at 25–30 km, mean ascent ×1.13, 1.16, 1.25 at 5–10, 20–25 and 25–30 km:
-/// the crews' fill climbs too fast in the stratosphere). Flown with the gusts off, the wake and
-/// the vertical air motion alone give vertical std 1.31, 1.38, 1.38, 1.22, 1.16, 1.18 m/s
-/// (bands 2–5 … 25–30 km; the vertical air motion alone 0.36–0.46, at periods the 61 s mean
-/// mostly keeps: share 0.08) and east std 0.27–0.95 m/s; so the wake's drag fluctuation makes
-/// most of the vertical std, too much at 2–10 km, and the gusts make the east std, whose
-/// response grows with height to ×2.8 of the flights at 25–30 km while ×0.9 at 2–10 km. No
-/// single gust σ meets both ends: the gusts need an intensity falling with height above about
-/// 20 km. It flies the gusty ascent in far more than the ~60 s a test may take: 756 s of cpu
-/// (2481 s wall) on the shared 2-core machine under load, test profile.
+/// Not met yet in one band, so ignored (run it with `--ignored` to see the bands; it flies the
+/// gusty ascent in about 140-200 s of cpu, test profile): with the gusts carried by the wind,
+/// weaker aloft, and the wake's drag fluctuation a share of C_D, every band of every quantity is
+/// inside its target but the mean ascent at 25-30 km (last run: twin/median 1.07, 1.07, 0.96,
+/// 1.01, 1.10, 1.20; vertical std 0.95, 0.77, 0.73, 0.75, 0.76, 0.97; east std 0.73, 0.77, 1.06,
+/// 1.14, 0.86, 1.16; share 0.47). The twin climbs 7.7 m/s at 25-30 km where the two flights
+/// that got there climbed 6.8 and 6.0: at those heights the balloon's Re (about 8e4) is on the
+/// drag law's sub-critical plateau (0.425) and its film's superpressure already slows it (8.0
+/// m/s there with 0.3 MPa latex, 7.7 with 0.5 MPa); what else real balloons lose there (gas
+/// temperature, C_D below Re 1e5) is not modelled.
 #[test]
-#[ignore = "fluctuation calibration predates the air-acceleration term; see the comment"]
+#[ignore = "the mean ascent at 25-30 km is 1.20 of the flights' (target 1.12); see the comment"]
 fn default_flight_meets_the_fluctuation_bands_of_the_shared_flights() {
     let Some(all) = shared_stats() else { return };
     let config = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");

@@ -109,7 +109,10 @@ fn acceleration_flags_agree_with_the_solver_truth() {
     let mut j = 0u64;
     while (j as f64) / rate < duration {
         let t = j as f64 / rate;
-        while flight.time_s() < t {
+        // The twin samples an instant within 1e-12 s of a slab's end from that slab (as its
+        // `emit_due` does): stepping past it would sample the next slab's start, where the
+        // gusts' drift rate (set per step) already differs.
+        while flight.time_s() < t - 1e-12 {
             flight.step().unwrap();
         }
         let r = flight.radio_at(t);

@@ -49,7 +49,8 @@ pub struct QuantityTruth {
     pub peak_t_s: f64,
     /// Whether the peak is above the limit.
     pub exceeded: bool,
-    /// Time the magnitude spent above the limit within the window, s.
+    /// Time the magnitude (linear between samples) spent above the limit within the window,
+    /// s; zero unless `exceeded`.
     pub time_above_s: f64,
 }
 
@@ -189,6 +190,15 @@ impl FrameTruthTracker {
             o.truth.specific_force.exceeded =
                 o.truth.specific_force.peak_mps2 > self.limits.specific_force_mps2;
             o.truth.kinematic.exceeded = o.truth.kinematic.peak_mps2 > self.limits.kinematic_mps2;
+            // The flag is the samples' (as the radio's own); the interpolated segment towards
+            // the next window's first sample can cross the limit before the boundary while
+            // every sample of this window stays below it: that sliver belongs to no exceeded
+            // frame, so time above is kept only where the frame is flagged.
+            for q in [&mut o.truth.specific_force, &mut o.truth.kinematic] {
+                if !q.exceeded {
+                    q.time_above_s = 0.0;
+                }
+            }
             self.done.push_back(o.truth);
         }
     }

@@ -368,23 +368,40 @@ impl Blocks {
 /// wind at the balloon): the train spans tens of metres, over which the mean wind differs by
 /// well under 1 m/s, while a displacement varying with height would shear the pattern without
 /// bound as the flight goes on.
+///
+/// Up to t₀ itself the rate of the step before holds (`velocity_before_mps`): a slab's end and
+/// the next slab's start are the same instant, and the outputs sampled there (the air's
+/// acceleration in the radio's specific force) must not depend on whether the next step was
+/// taken before they were sampled.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Drift {
     /// Time t₀ at which the displacement is `offset_m`, s.
     pub t0_s: f64,
     /// Displacement D₀ (east, north) at t₀, m.
     pub offset_m: [f64; 2],
-    /// Its rate U (east, north), m/s.
+    /// Its rate U (east, north) after t₀, m/s.
     pub velocity_mps: [f64; 2],
+    /// Its rate up to t₀ (the step before), m/s.
+    pub velocity_before_mps: [f64; 2],
 }
 
 impl Drift {
+    /// The rate at `t_s` (the step before's up to t₀), m/s.
+    pub fn rate(&self, t_s: f64) -> [f64; 2] {
+        if t_s <= self.t0_s {
+            self.velocity_before_mps
+        } else {
+            self.velocity_mps
+        }
+    }
+
     /// The displacement at `t_s`, m.
     pub fn at(&self, t_s: f64) -> [f64; 2] {
         let dt = t_s - self.t0_s;
+        let u = self.rate(t_s);
         [
-            self.velocity_mps[0].mul_add(dt, self.offset_m[0]),
-            self.velocity_mps[1].mul_add(dt, self.offset_m[1]),
+            u[0].mul_add(dt, self.offset_m[0]),
+            u[1].mul_add(dt, self.offset_m[1]),
         ]
     }
 }
@@ -499,6 +516,7 @@ impl Gusts {
             t0_s: t_s,
             offset_m: self.drift.at(t_s),
             velocity_mps,
+            velocity_before_mps: self.drift.rate(t_s),
         };
     }
 
@@ -614,10 +632,8 @@ impl Gusts {
         let (mut v, mut vt) = ([z; 3], [z; 3]);
         let (mut g, mut gt) = ([[z; 3]; 3], [[z; 3]; 3]);
         let mut h = [[[z; 3]; 3]; 3];
-        let (ux, uy) = (
-            f64x4::splat(self.drift.velocity_mps[0]),
-            f64x4::splat(self.drift.velocity_mps[1]),
-        );
+        let rate = self.drift.rate(t_s);
+        let (ux, uy) = (f64x4::splat(rate[0]), f64x4::splat(rate[1]));
         for b in 0..bl.omega.len() {
             let (sin, cos) = sin_cos4(self.phases(b, x, t_s));
             let k = [bl.k[0][b], bl.k[1][b], bl.k[2][b]];

@@ -822,7 +822,8 @@ mod tests {
         let (mut worst_v, mut worst_a_carried, mut worst_a_fixed) = (0.0f64, 0.0f64, 0.0f64);
         // For contrast, the same field with the pattern left on the ground (never carried).
         let fixed = Wind::table(uniform).with_gusts(gusts);
-        for k in 0..400 {
+        // From just after t = 0: up to the instant it is set, the rate before (none) holds.
+        for k in 1..400 {
             let t = k as f64 * 0.25;
             let p = [jet[0] * t, jet[1] * t, 1000.0];
             let (a, b) = (windy.velocity(p, t), still.velocity([0.0, 0.0, 1000.0], t));

@@ -646,6 +646,14 @@ impl Flight {
         }
     }
 
+    /// Carries the gusts with the mean wind at the balloon for the step from `t` (the
+    /// pattern's displacement continues; its rate holds for the step, so the field is a
+    /// function of time alone within it and a redone step sees the same field).
+    fn carry_gusts(&mut self, t: f64) {
+        let z_ball = self.solver.positions()[self.sys.ball_index() + 2];
+        self.sys.wind.carry_gusts(t, z_ball);
+    }
+
     /// The wind in use now.
     pub fn wind(&self) -> &Wind {
         &self.sys.wind
@@ -692,11 +700,7 @@ impl Flight {
         if t < self.refine_until_s {
             t_stop = t_stop.min(t + self.sys.params.event_step_s);
         }
-        // The gusts are carried with the mean wind at the balloon (the pattern's displacement
-        // continues; its rate holds for the step, so the field is a function of time alone
-        // within it and a redone step sees the same field).
-        let z_ball = self.solver.positions()[self.sys.ball_index() + 2];
-        self.sys.wind.carry_gusts(t, z_ball);
+        self.carry_gusts(t);
         // Close to the burst or the ground the state before the step is kept, so that the
         // step can be redone to end at the burst or the touchdown itself: the burst's instant
         // then does not depend on Δt, and the train flies on from the touchdown.
@@ -886,8 +890,7 @@ impl Flight {
         if t < self.refine_until_s {
             t_stop = t_stop.min(t + self.sys.params.event_step_s);
         }
-        let z_top = self.solver.positions()[self.sys.ball_index() + 2];
-        self.sys.wind.carry_gusts(t, z_top);
+        self.carry_gusts(t);
         self.solver.step_until(&self.sys, t_stop)?;
         let now = self.solver.time();
         self.advance_travel(now);

@@ -837,28 +837,33 @@ impl FlightSystem {
         let zero = T::from(0.0);
         let vol = self.ball_volume(k.x[2]);
         let air = self.air(k.x[2]);
-        let cda = if let (true, Some(d)) = (self.params.aerodynamics, &self.descent) {
-            // No gas: the remnant and the opening parachute (no volume, whose cube root
-            // would have no derivative).
-            T::from(d.drag_area_m2(t))
-        } else if self.params.aerodynamics {
-            let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
-            let area = dia * dia * (std::f64::consts::PI / 4.0);
-            let speed = norm_reg(&(k.xd - self.wind_at(&k.x, t)));
-            let law: DragLaw = self.params.balloon.drag;
-            law.cd(reynolds(air.density_kgpm3, speed, dia, air.viscosity_pas)) * area
-        } else {
-            zero
-        };
-        let added = air.density_kgpm3 * vol * self.params.balloon.added_mass_coefficient;
-        let mut r = self.body_rows(t, k, &self.ball, parts.mass[2], added, vol, cda, fpt, None);
-        if let (Some(wake), true, None) = (&self.wake, self.params.aerodynamics, &self.descent) {
-            // At the mass centre: no moment. Only an inflated balloon sheds the wake.
+        // An inflated balloon: its cross-section, velocity through the air and drag law's
+        // coefficient, shared by its drag and its wake (one evaluation of the wind).
+        let inflated = (self.params.aerodynamics && self.descent.is_none()).then(|| {
             let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
             let area = dia * dia * (std::f64::consts::PI / 4.0);
             let u = k.xd - self.wind_at(&k.x, t);
-            // The drag law's own coefficient here (cda is C_D·area on this branch).
-            let f = wake.force(k.x[2], u.into(), air.density_kgpm3, area, cda / area);
+            let law: DragLaw = self.params.balloon.drag;
+            let cd = law.cd(reynolds(
+                air.density_kgpm3,
+                norm_reg(&u),
+                dia,
+                air.viscosity_pas,
+            ));
+            (area, u, cd)
+        });
+        let cda = match (&inflated, &self.descent) {
+            (Some((area, _, cd)), _) => *cd * *area,
+            // No gas: the remnant and the opening parachute (no volume, whose cube root
+            // would have no derivative).
+            (None, Some(d)) if self.params.aerodynamics => T::from(d.drag_area_m2(t)),
+            _ => zero,
+        };
+        let added = air.density_kgpm3 * vol * self.params.balloon.added_mass_coefficient;
+        let mut r = self.body_rows(t, k, &self.ball, parts.mass[2], added, vol, cda, fpt, None);
+        if let (Some(wake), Some((area, u, cd))) = (&self.wake, inflated) {
+            // At the mass centre: no moment. Only an inflated balloon sheds the wake.
+            let f = wake.force(k.x[2], u.into(), air.density_kgpm3, area, cd);
             for c in 0..3 {
                 r[c] -= f[c];
             }

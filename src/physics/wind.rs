@@ -380,6 +380,9 @@ impl Wind {
     /// Carries the gust pattern (if any) with the mean wind at altitude `z_m` from `t_s` on,
     /// continuing from where it is (see [`Drift`](super::gust::Drift)).
     pub fn carry_gusts(&mut self, t_s: f64, z_m: f64) {
+        if self.gusts.is_none() {
+            return;
+        }
         let u = self.mean_velocity(z_m);
         if let Some(g) = &mut self.gusts {
             g.carry(t_s, [u[0], u[1]]);

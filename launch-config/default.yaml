@@ -17,16 +17,23 @@ radiosonde_twin:
       wind:
         kind: default            # boundary layer + jet stream aloft
         # The motion real telemetry shows, calibrated with `sondetwin compare` on the three
-        # shared RS41 flights: anisotropic gusts carried by the wind (vertical rms 0.3 of the
+        # shared RS41 flights: anisotropic gusts carried by the wind (vertical rms 0.4 of the
         # horizontal, weaker in the stratosphere: 0.3 of it above 25 km), vertical air motion
-        # by height, and the balloon's wake (below).
-        gusts: {enabled: true, sigma_mps: 1.5, vertical_ratio: 0.3, aloft_ratio: 0.3}
-        vertical: {enabled: true}
+        # by height (strongest about the jet and the tropopause, 9-20 km), and the balloon's
+        # wake (below).
+        gusts: {enabled: true, sigma_mps: 1.5, vertical_ratio: 0.4, aloft_ratio: 0.3}
+        vertical:
+          enabled: true
+          turbulence_altitudes_m: [0, 1500, 3000, 9000, 12000, 16000, 20000, 35000]
+          turbulence_sigma_mps: [0.6, 0.6, 0.35, 0.55, 0.85, 0.75, 0.7, 0.55]
       balloon:
         wake: {enabled: true, lift_coefficient: 0.25, drag_fluctuation_ratio: 0.65}
-        # Latex of shear modulus 0.5 MPa (natural rubber: 0.3-1 MPa): its superpressure
-        # slows the climb near burst as the shared flights do.
-        model: {gas: {film: {shear_modulus_pa: 5.0e5}}}
+        # Latex of shear modulus 1 MPa, the stiff end of natural rubber's 0.3-1 MPa: the film
+        # is at -50 to -60 C aloft, near latex's glass transition (about -70 C), where it is
+        # stiffer than at room temperature. Its superpressure, a growing share of the falling
+        # air pressure, keeps the stratospheric climb as flat as the shared flights' (6.9 m/s
+        # at 25-30 km against 7.7 with 0.5 MPa).
+        model: {gas: {film: {shear_modulus_pa: 1.0e6}}}
     downlink:
       serial: auto               # a fresh serial per run (seed + launch second); or e.g. S2000001
       tx_frequency_mhz: 402.5

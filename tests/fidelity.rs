@@ -103,18 +103,13 @@ fn shared_flights_reproduce_the_readme_band_figures() {
 /// between 8 and 16 km (0.35–0.70). It flies the default flight once, to the burst (the bands
 /// are of the ascent).
 ///
-/// Not met yet in one band, so ignored (run it with `--ignored` to see the bands; it flies the
-/// gusty ascent in about 140-200 s of cpu, test profile): with the gusts carried by the wind,
-/// weaker aloft, and the wake's drag fluctuation a share of C_D, every band of every quantity is
-/// inside its target but the mean ascent at 25-30 km (last run: twin/median 1.07, 1.07, 0.96,
-/// 1.01, 1.10, 1.20; vertical std 0.95, 0.77, 0.73, 0.75, 0.76, 0.97; east std 0.73, 0.77, 1.06,
-/// 1.14, 0.86, 1.16; share 0.47). The twin climbs 7.7 m/s at 25-30 km where the two flights
-/// that got there climbed 6.8 and 6.0: at those heights the balloon's Re (about 8e4) is on the
-/// drag law's sub-critical plateau (0.425) and its film's superpressure already slows it (8.0
-/// m/s there with 0.3 MPa latex, 7.7 with 0.5 MPa); what else real balloons lose there (gas
-/// temperature, C_D below Re 1e5) is not modelled.
+/// It flies the gusty ascent in about 110-130 s of cpu (test profile). Last run, twin/median
+/// per band 2-5 … 25-30 km: mean ascent 1.08, 1.07, 0.94, 0.97, 1.06, 1.06; vertical std
+/// 1.06, 0.99, 0.77, 0.91, 0.85, 0.99; east std 0.83, 0.75, 0.97, 1.20, 0.87, 1.04; share 0.42.
+/// The 25-30 km climb (1.20 of the flights' before) came within the band when the latex was
+/// taken at 1 MPa, the stiff end of natural rubber (cold film aloft): its superpressure is a
+/// share of the air's pressure that grows as the pressure falls.
 #[test]
-#[ignore = "the mean ascent at 25-30 km is 1.20 of the flights' (target 1.12); see the comment"]
 fn default_flight_meets_the_fluctuation_bands_of_the_shared_flights() {
     let Some(all) = shared_stats() else { return };
     let config = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");

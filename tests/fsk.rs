@@ -113,6 +113,33 @@ fn a_transmitter_clock_off_by_200_ppm_is_tracked() {
     }
 }
 
+/// Scrambled frames still carry stretches that are mostly one tone; the demodulator's DC
+/// estimate must not follow them. Bytes 31-39 of these frames are the on-air bytes of such a
+/// stretch met in a 10 min default flight (72 bits at 80 % ones), or their complement (mostly
+/// the lower tone), placed at four points of the frame; bits of the majority tone next to the
+/// other there were misread at any SNR with the 64-bit DC window of before.
+#[test]
+fn long_stretches_of_one_tone_decode_exactly() {
+    let stretch = [0xBE, 0xBF, 0xFB, 0x6F, 0xBD, 0xBE, 0x5F, 0xFC, 0xF9];
+    let mut sent = frames(11, 4);
+    for (k, f) in sent.iter_mut().enumerate() {
+        for at in [31, 100, 180, 260] {
+            for (i, &b) in stretch.iter().enumerate() {
+                f[at + i] = if k % 2 == 0 { b } else { !b };
+            }
+        }
+    }
+    let params = FskParams {
+        noise_rms: 0.05,
+        ..FskParams::default()
+    };
+    let got = demodulate(&modulate(&sent, &params, 5).unwrap(), 48_000);
+    assert_eq!(got.len(), sent.len());
+    for (k, (g, s)) in got.iter().zip(&sent).enumerate() {
+        assert_eq!(bit_errors(&g.bytes, s), 0, "frame {k}");
+    }
+}
+
 #[test]
 fn moderate_noise_decodes_exactly() {
     // Tone level 0.5 of full scale, noise rms 0.15: per-sample SNR 10.5 dB, Eb/N0 = 5·(A/σ)²

@@ -16,7 +16,7 @@
 //! `10 B6 CA 11 22 96 12 F8`; the rest of the period is an unmodulated carrier (level 0).
 //!
 //! # Demodulator
-//! DC removal (centred moving average over 64 bits), an integrate-over-one-bit matched filter,
+//! DC removal (centred moving average over 512 bits), an integrate-over-one-bit matched filter,
 //! header search by soft correlation with the 64 header bits at every sample (either sign),
 //! sub-sample peak refinement, then bit decisions at the bit centres with a Gardner timing loop
 //! so that frames survive a transmitter clock off by a few hundred ppm. The frame length, 320
@@ -480,6 +480,15 @@ fn slice_frame(
     Some((bytes, t - sps))
 }
 
+/// Length of the centred moving average that removes the discriminator's DC (the carrier's
+/// offset from the tuned frequency), in bits. Scrambled frames still hold stretches of tens
+/// of bits that are mostly one tone (one frame of a 10 min default flight has 70 bits at 80 %
+/// ones); over 64 bits such a stretch pulled the average 0.6 of the way to that tone, and the
+/// matched filter then read bits of that tone next to the other one, which the transmitter's
+/// Gaussian filter rounds, as the other one, at any SNR. Over 512 bits (0.11 s) the pull is
+/// about a seventh of that, while the offset, which drifts over seconds, is still followed.
+const DC_WINDOW_BITS: f64 = 512.0;
+
 /// The integrate-over-one-bit matched filter of DC-free audio, evaluated at any real time.
 struct MatchedFilter {
     /// Prefix sums of the DC-removed signal: `prefix[k]` = Σ x[0..k].
@@ -496,7 +505,7 @@ impl MatchedFilter {
         for (k, &s) in samples.iter().enumerate() {
             raw[k + 1] = raw[k] + f64::from(s);
         }
-        let w = ((64.0 * sps) as usize).max(1);
+        let w = ((DC_WINDOW_BITS * sps) as usize).max(1);
         let mut prefix = vec![0.0; n + 1];
         let mut abs_prefix = vec![0.0; n + 1];
         for k in 0..n {

@@ -372,11 +372,6 @@ impl FlightSystem {
         (w.into(), dudt.into())
     }
 
-    /// The air's velocity at x.
-    fn wind_at<T: Scalar>(&self, x: &Vector3<T>, t: f64) -> Vector3<T> {
-        self.wind.velocity((*x).into(), t).into()
-    }
-
     /// Masses, their rates and the element rest length at time t.
     fn instant(&self, t: f64) -> InstantParts {
         let (mass, rate) = self.masses(t);
@@ -749,11 +744,13 @@ impl FlightSystem {
     }
 
     /// The seven rows of a free body: translation (eq. 4), rotation rows 1–3 (eq. 5) and the
-    /// normalisation row 4. `fpt` is the string force at the attachment point.
+    /// normalisation row 4. `fpt` is the string force at the attachment point; `air` the
+    /// air's velocity and material acceleration at the body (taken by the caller, who may need
+    /// them too), used only when the air acts.
     #[allow(clippy::too_many_arguments)]
     fn body_rows<T: Scalar>(
         &self,
-        t: f64,
+        air_motion: Option<(Vector3<T>, Vector3<T>)>,
         k: &BodyK<T>,
         b: &Body,
         mass: f64,
@@ -768,8 +765,7 @@ impl FlightSystem {
         let air = atm.air(k.x[2]);
         let g = atm.gravity(k.x[2]);
         let buoy = air.density_kgpm3 * volume;
-        let (fa, fair) = if self.params.aerodynamics {
-            let (w, dudt) = self.air_motion(&k.x, t);
+        let (fa, fair) = if let Some((w, dudt)) = air_motion {
             let drag = self.aero(air.density_kgpm3, cda, k.xd - w, k.axis[0], b.kappa);
             // The air's inertial force: displaced air (Froude–Krylov) and added mass answer
             // the air's own acceleration, (ρV + Δm)·Du/Dt; −Δm·ẍ is on the left.
@@ -809,8 +805,9 @@ impl FlightSystem {
             // Landed: held at rest where it lies (q̈ = 0, from rest), the ground takes the rest.
             return std::array::from_fn(|c| if c < 3 { k.xdd[c] } else { k.edd[c - 3] });
         }
+        let air_motion = self.params.aerodynamics.then(|| self.air_motion(&k.x, t));
         self.body_rows(
-            t,
+            air_motion,
             k,
             &self.radio,
             self.point_mass(parts, 0),
@@ -839,10 +836,11 @@ impl FlightSystem {
         let air = self.air(k.x[2]);
         // An inflated balloon: its cross-section, velocity through the air and drag law's
         // coefficient, shared by its drag and its wake (one evaluation of the wind).
-        let inflated = (self.params.aerodynamics && self.descent.is_none()).then(|| {
+        let air_motion = self.params.aerodynamics.then(|| self.air_motion(&k.x, t));
+        let inflated = air_motion.filter(|_| self.descent.is_none()).map(|(w, _)| {
             let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
             let area = dia * dia * (std::f64::consts::PI / 4.0);
-            let u = k.xd - self.wind_at(&k.x, t);
+            let u = k.xd - w;
             let law: DragLaw = self.params.balloon.drag;
             let cd = law.cd(reynolds(
                 air.density_kgpm3,
@@ -860,7 +858,17 @@ impl FlightSystem {
             _ => zero,
         };
         let added = air.density_kgpm3 * vol * self.params.balloon.added_mass_coefficient;
-        let mut r = self.body_rows(t, k, &self.ball, parts.mass[2], added, vol, cda, fpt, None);
+        let mut r = self.body_rows(
+            air_motion,
+            k,
+            &self.ball,
+            parts.mass[2],
+            added,
+            vol,
+            cda,
+            fpt,
+            None,
+        );
         if let (Some(wake), Some((area, u, cd))) = (&self.wake, inflated) {
             // At the mass centre: no moment. Only an inflated balloon sheds the wake.
             let f = wake.force(k.x[2], u.into(), air.density_kgpm3, area, cd);

@@ -355,6 +355,26 @@ impl Blocks {
     }
 }
 
+/// A point of the pattern's frame and the time, in all lanes (see `Gusts::phase_point`).
+struct Phase {
+    x: f64x4,
+    y: f64x4,
+    z: f64x4,
+    minus_t: f64x4,
+}
+
+impl Phase {
+    /// The phases k·(x − D(t)) − ω·t + φ of block `b`.
+    #[inline(always)]
+    fn of(&self, bl: &Blocks, b: usize) -> f64x4 {
+        let base = bl.omega[b].mul_add(self.minus_t, bl.phase[b]);
+        bl.k[2][b].mul_add(
+            self.z,
+            bl.k[1][b].mul_add(self.y, bl.k[0][b].mul_add(self.x, base)),
+        )
+    }
+}
+
 /// How far the gust pattern has been carried by the mean wind: the horizontal displacement
 /// D(t) = D₀ + U·(t − t₀), continuous in time, its velocity U set anew at each step.
 ///
@@ -538,25 +558,25 @@ impl Gusts {
         })
     }
 
-    /// The phases k·(x − D(t)) − ω·t + φ of block `b`.
-    fn phases(&self, b: usize, x: [f64; 3], t_s: f64) -> f64x4 {
-        let bl = &*self.blocks;
+    /// The point (x − D(t), −t) at which [`Phase::of`] takes every block's phases, its
+    /// coordinates in all lanes: once per evaluation, not once per block.
+    fn phase_point(&self, x: [f64; 3], t_s: f64) -> Phase {
         let d = self.drift.at(t_s);
-        let (px, py, pz) = (
-            f64x4::splat(x[0] - d[0]),
-            f64x4::splat(x[1] - d[1]),
-            f64x4::splat(x[2]),
-        );
-        let base = bl.omega[b].mul_add(f64x4::splat(-t_s), bl.phase[b]);
-        bl.k[2][b].mul_add(pz, bl.k[1][b].mul_add(py, bl.k[0][b].mul_add(px, base)))
+        Phase {
+            x: f64x4::splat(x[0] - d[0]),
+            y: f64x4::splat(x[1] - d[1]),
+            z: f64x4::splat(x[2]),
+            minus_t: f64x4::splat(-t_s),
+        }
     }
 
     /// Gust velocity at a plain position, m/s.
     pub fn velocity_value(&self, x: [f64; 3], t_s: f64) -> [f64; 3] {
         let bl = &*self.blocks;
+        let at = self.phase_point(x, t_s);
         let mut acc = [f64x4::splat(0.0); 3];
         for b in 0..bl.omega.len() {
-            let (_, cos) = sin_cos4(self.phases(b, x, t_s));
+            let (_, cos) = sin_cos4(at.of(bl, b));
             for (a, amp) in acc.iter_mut().zip(&bl.amp) {
                 *a = amp[b].mul_add(cos, *a);
             }
@@ -568,10 +588,11 @@ impl Gusts {
     /// Gust velocity at a plain position, m/s, and its gradient ∂vᵢ/∂xⱼ, 1/s.
     pub fn velocity_and_gradient(&self, x: [f64; 3], t_s: f64) -> ([f64; 3], [[f64; 3]; 3]) {
         let bl = &*self.blocks;
+        let at = self.phase_point(x, t_s);
         let mut v = [f64x4::splat(0.0); 3];
         let mut g = [[f64x4::splat(0.0); 3]; 3];
         for b in 0..bl.omega.len() {
-            let (sin, cos) = sin_cos4(self.phases(b, x, t_s));
+            let (sin, cos) = sin_cos4(at.of(bl, b));
             for i in 0..3 {
                 let a = bl.amp[i][b];
                 v[i] = a.mul_add(cos, v[i]);
@@ -628,6 +649,7 @@ impl Gusts {
     /// [`Gusts::jet_of`] of the pattern alone, before the intensity by height.
     fn pattern_jet<const ORDER: u8>(&self, x: [f64; 3], t_s: f64) -> FieldJet {
         let bl = &*self.blocks;
+        let at = self.phase_point(x, t_s);
         let z = f64x4::splat(0.0);
         let (mut v, mut vt) = ([z; 3], [z; 3]);
         let (mut g, mut gt) = ([[z; 3]; 3], [[z; 3]; 3]);
@@ -635,7 +657,7 @@ impl Gusts {
         let rate = self.drift.rate(t_s);
         let (ux, uy) = (f64x4::splat(rate[0]), f64x4::splat(rate[1]));
         for b in 0..bl.omega.len() {
-            let (sin, cos) = sin_cos4(self.phases(b, x, t_s));
+            let (sin, cos) = sin_cos4(at.of(bl, b));
             let k = [bl.k[0][b], bl.k[1][b], bl.k[2][b]];
             // The phase's rate −(ω + k·U) at a fixed point, the pattern carried at U.
             let w = k[1].mul_add(uy, k[0].mul_add(ux, bl.omega[b]));

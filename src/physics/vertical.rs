@@ -206,17 +206,22 @@ impl Modes {
         }
     }
 
-    /// Σ a·cos(θ), ∂/∂z, ∂/∂t at (z, t), θ = m·z − ω·t + φ.
-    fn sum(&self, z: f64, t: f64) -> [f64; 3] {
-        let mut acc = [f64x4::splat(0.0); 3];
+    /// Σ a·cos(θ), ∂/∂z, ∂/∂t, ∂²/∂z², ∂²/∂z∂t at (z, t), θ = m·z − ω·t + φ: the second
+    /// derivatives come from the same sines and cosines, so they cost two products per mode.
+    fn sum(&self, z: f64, t: f64) -> [f64; 5] {
+        let mut acc = [f64x4::splat(0.0); 5];
         let (zz, tt) = (f64x4::splat(z), f64x4::splat(-t));
         for b in 0..self.m.len() {
             let theta = self.m[b].mul_add(zz, self.omega[b].mul_add(tt, self.phase[b]));
             let (sin, cos) = sin_cos4(theta);
             let asin = self.amp[b] * sin;
-            acc[0] = self.amp[b].mul_add(cos, acc[0]);
+            let acos = self.amp[b] * cos;
+            acc[0] += acos;
             acc[1] -= asin * self.m[b];
             acc[2] += asin * self.omega[b];
+            let am = acos * self.m[b];
+            acc[3] -= am * self.m[b];
+            acc[4] += am * self.omega[b];
         }
         acc.map(|a| a.reduce_add())
     }
@@ -300,6 +305,14 @@ impl VerticalAirMotion {
 
     /// w, ∂w/∂z and ∂w/∂t at altitude `z_m` and time `t_s`.
     pub fn value_and_derivatives(&self, z_m: f64, t_s: f64) -> [f64; 3] {
+        let [w, dz, dt, _, _] = self.jet(z_m, t_s);
+        [w, dz, dt]
+    }
+
+    /// w, ∂w/∂z, ∂w/∂t, ∂²w/∂z² and ∂²w/∂z∂t at altitude `z_m` and time `t_s`. σ(z) is
+    /// piecewise linear, so its own second derivative (zero between the table's altitudes) is
+    /// left out.
+    pub fn jet(&self, z_m: f64, t_s: f64) -> [f64; 5] {
         let (s, ds) = self.sigma(z_m);
         let tu = self.turbulence.sum(z_m, t_s);
         let gw = self.waves.sum(z_m, t_s);
@@ -307,6 +320,8 @@ impl VerticalAirMotion {
             s * tu[0] + gw[0],
             s * tu[1] + ds * tu[0] + gw[1],
             s * tu[2] + gw[2],
+            s * tu[3] + 2.0 * ds * tu[1] + gw[3],
+            s * tu[4] + ds * tu[2] + gw[4],
         ]
     }
 
@@ -370,6 +385,23 @@ mod tests {
             let fd_t = (f.velocity(p, t + h) - f.velocity(p, t - h)) / (2.0 * h);
             let dt = f.time_derivative(p, t);
             assert!((dt - fd_t).abs() < 1e-6, "∂w/∂t at {z}: {dt} vs {fd_t}");
+            // The second derivatives against differences of the first (σ(z) is linear
+            // between the table's altitudes, none of which is within h of these points).
+            let [_, _, _, dzz, dzt] = f.jet(z, t);
+            let (up, down) = (
+                f.value_and_derivatives(z + h, t),
+                f.value_and_derivatives(z - h, t),
+            );
+            let fd_zz = (up[1] - down[1]) / (2.0 * h);
+            let fd_zt = (up[2] - down[2]) / (2.0 * h);
+            assert!(
+                (dzz - fd_zz).abs() < 1e-6,
+                "∂²w/∂z² at {z}: {dzz} vs {fd_zz}"
+            );
+            assert!(
+                (dzt - fd_zt).abs() < 1e-6,
+                "∂²w/∂z∂t at {z}: {dzt} vs {fd_zt}"
+            );
         }
     }
 

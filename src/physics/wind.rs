@@ -516,23 +516,16 @@ impl Wind {
             }
         }
         if let Some(w) = &self.vertical {
-            let [value, dz, dt] = w.value_and_derivatives(x[2], t_s);
+            let [value, dz, dt, dzz, dzt] = w.jet(x[2], t_s);
             j.velocity[2] += value;
             j.gradient[2][2] += dz;
             j.time_derivative[2] += dt;
             if order == JetOrder::Values {
                 return j;
             }
-            // Its second derivatives feed only the Jacobian (Newton's rate, not the converged
-            // answer), so central differences over 1 m serve.
-            let h = 1.0;
-            let (up, down) = (
-                w.value_and_derivatives(x[2] + h, t_s),
-                w.value_and_derivatives(x[2] - h, t_s),
-            );
-            j.time_derivative_gradient[2][2] += (up[2] - down[2]) / (2.0 * h);
+            j.time_derivative_gradient[2][2] += dzt;
             if second_order {
-                j.hessian[2][2][2] += (up[1] - down[1]) / (2.0 * h);
+                j.hessian[2][2][2] += dzz;
             }
         }
         j

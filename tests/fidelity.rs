@@ -103,9 +103,9 @@ fn shared_flights_reproduce_the_readme_band_figures() {
 /// between 8 and 16 km (0.35–0.70). It flies the default flight once, to the burst (the bands
 /// are of the ascent).
 ///
-/// It flies the gusty ascent in about 110-130 s of cpu (test profile). Last run, twin/median
-/// per band 2-5 … 25-30 km: mean ascent 1.08, 1.07, 0.94, 0.97, 1.06, 1.06; vertical std
-/// 1.06, 0.99, 0.77, 0.91, 0.85, 0.99; east std 0.83, 0.75, 0.97, 1.20, 0.87, 1.04; share 0.42.
+/// It flies the gusty ascent in about 110-160 s of cpu (test profile). Last run, twin/median
+/// per band 2-5 … 25-30 km: mean ascent 1.05, 1.07, 0.92, 0.97, 1.05, 1.06; vertical std
+/// 1.11, 0.91, 0.85, 0.91, 0.79, 1.00; east std 0.82, 0.86, 1.15, 1.07, 0.86, 1.17; share 0.39.
 /// The 25-30 km climb (1.20 of the flights' before) came within the band when the latex was
 /// taken at 1 MPa, the stiff end of natural rubber (cold film aloft): its superpressure is a
 /// share of the air's pressure that grows as the pressure falls.

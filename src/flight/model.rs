@@ -744,9 +744,9 @@ impl FlightSystem {
     }
 
     /// The seven rows of a free body: translation (eq. 4), rotation rows 1–3 (eq. 5) and the
-    /// normalisation row 4. `fpt` is the string force at the attachment point; `air` the
-    /// air's velocity and material acceleration at the body (taken by the caller, who may need
-    /// them too), used only when the air acts.
+    /// normalisation row 4. `fpt` is the string force at the attachment point; `air_motion`
+    /// the air's velocity and material acceleration at the body (taken by the caller, who may
+    /// need them too), given only when the air acts.
     #[allow(clippy::too_many_arguments)]
     fn body_rows<T: Scalar>(
         &self,

@@ -206,9 +206,10 @@ impl Modes {
         }
     }
 
-    /// Σ a·cos(θ), ∂/∂z, ∂/∂t, ∂²/∂z², ∂²/∂z∂t at (z, t), θ = m·z − ω·t + φ: the second
-    /// derivatives come from the same sines and cosines, so they cost two products per mode.
-    fn sum(&self, z: f64, t: f64) -> [f64; 5] {
+    /// Σ a·cos(θ), ∂/∂z, ∂/∂t at (z, t), θ = m·z − ω·t + φ, and with `SECOND` also ∂²/∂z² and
+    /// ∂²/∂z∂t (zero without): the second derivatives come from the same sines and cosines, two
+    /// products per mode, which only the Jacobian's evaluations pay for.
+    fn sum<const SECOND: bool>(&self, z: f64, t: f64) -> [f64; 5] {
         let mut acc = [f64x4::splat(0.0); 5];
         let (zz, tt) = (f64x4::splat(z), f64x4::splat(-t));
         for b in 0..self.m.len() {
@@ -219,9 +220,11 @@ impl Modes {
             acc[0] += acos;
             acc[1] -= asin * self.m[b];
             acc[2] += asin * self.omega[b];
-            let am = acos * self.m[b];
-            acc[3] -= am * self.m[b];
-            acc[4] += am * self.omega[b];
+            if SECOND {
+                let am = acos * self.m[b];
+                acc[3] -= am * self.m[b];
+                acc[4] += am * self.omega[b];
+            }
         }
         acc.map(|a| a.reduce_add())
     }
@@ -305,7 +308,7 @@ impl VerticalAirMotion {
 
     /// w, ∂w/∂z and ∂w/∂t at altitude `z_m` and time `t_s`.
     pub fn value_and_derivatives(&self, z_m: f64, t_s: f64) -> [f64; 3] {
-        let [w, dz, dt, _, _] = self.jet(z_m, t_s);
+        let [w, dz, dt, _, _] = self.jet_to::<false>(z_m, t_s);
         [w, dz, dt]
     }
 
@@ -313,9 +316,14 @@ impl VerticalAirMotion {
     /// piecewise linear, so its own second derivative (zero between the table's altitudes) is
     /// left out.
     pub fn jet(&self, z_m: f64, t_s: f64) -> [f64; 5] {
+        self.jet_to::<true>(z_m, t_s)
+    }
+
+    /// [`Self::jet`], the second derivatives only with `SECOND` (zero without).
+    fn jet_to<const SECOND: bool>(&self, z_m: f64, t_s: f64) -> [f64; 5] {
         let (s, ds) = self.sigma(z_m);
-        let tu = self.turbulence.sum(z_m, t_s);
-        let gw = self.waves.sum(z_m, t_s);
+        let tu = self.turbulence.sum::<SECOND>(z_m, t_s);
+        let gw = self.waves.sum::<SECOND>(z_m, t_s);
         [
             s * tu[0] + gw[0],
             s * tu[1] + ds * tu[0] + gw[1],

@@ -237,12 +237,19 @@ mod tests {
     use num_dual::DualSVec64;
     use rand::SeedableRng;
 
+    /// A wake of `p` on a balloon of diameter 1.5 m + z·1e-4.
+    fn sampled(p: &WakeParams, seed: u64) -> Wake {
+        Wake::sample(p, |z| 1.5 + z * 1e-4, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap()
+    }
+
     fn wake(seed: u64) -> Wake {
-        let p = WakeParams {
-            enabled: true,
-            ..WakeParams::default()
-        };
-        Wake::sample(&p, |z| 1.5 + z * 1e-4, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap()
+        sampled(
+            &WakeParams {
+                enabled: true,
+                ..WakeParams::default()
+            },
+            seed,
+        )
     }
 
     #[test]
@@ -254,7 +261,7 @@ mod tests {
             phase_drift: 0.0,
             ..WakeParams::default()
         };
-        let w = Wake::sample(&p, |z| 1.5 + z * 1e-4, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+        let w = sampled(&p, 1);
         let gained = w.phase(3000.0) - w.phase(1000.0);
         let exact = 2.0 * PI * 0.15 * 1e4 * ((1.5 + 0.3) / (1.5 + 0.1f64)).ln();
         assert!((gained - exact).abs() < 1e-6 * exact, "{gained} vs {exact}");
@@ -312,7 +319,7 @@ mod tests {
             drag_fluctuation_ratio: 0.95,
             ..WakeParams::default()
         };
-        let w = Wake::sample(&p, |z| 1.5 + z * 1e-4, &mut ChaCha8Rng::seed_from_u64(2)).unwrap();
+        let w = sampled(&p, 2);
         let (rho, area, cd, u) = (0.4, 9.0, 0.225, [0.0, 0.0, -6.0]);
         let drag = 0.5 * rho * 36.0 * area * cd;
         let mut strongest = 0.0f64;

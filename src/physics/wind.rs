@@ -516,13 +516,16 @@ impl Wind {
             }
         }
         if let Some(w) = &self.vertical {
-            let [value, dz, dt, dzz, dzt] = w.jet(x[2], t_s);
+            // The second derivatives (zero for plain values) only for the Jacobian.
+            let [value, dz, dt, dzz, dzt] = if order == JetOrder::Values {
+                let [value, dz, dt] = w.value_and_derivatives(x[2], t_s);
+                [value, dz, dt, 0.0, 0.0]
+            } else {
+                w.jet(x[2], t_s)
+            };
             j.velocity[2] += value;
             j.gradient[2][2] += dz;
             j.time_derivative[2] += dt;
-            if order == JetOrder::Values {
-                return j;
-            }
             j.time_derivative_gradient[2][2] += dzt;
             if second_order {
                 j.hessian[2][2][2] += dzz;

@@ -7,6 +7,7 @@
 //! - [`solver`]: pure time-discontinuous Galerkin slab solver (Freund & Reivinen eq. 11–14),
 //!   Newton with an exact Jacobian, banded linear solve, step control, amplification analysis.
 //! - [`flight`]: the assembled ball–string–radio system and its step with a typed outcome.
+//! - [`predict`]: landing prediction, a seeded Monte Carlo ensemble of whole flights.
 //! - [`downlink`]: pure RS41 frame encoder/decoder with its GPS and PTU sensor models.
 //! - [`link`]: pure radio link to ground stations: geometry, horizon, path loss, SNR, errors.
 //! - [`flagging`]: per-frame acceleration truth, the flagger scorer and the baseline flagger.
@@ -28,6 +29,7 @@ pub mod node;
 pub mod output;
 pub mod physics;
 pub mod plot;
+pub mod predict;
 pub mod record;
 pub mod solver;
 pub mod transport;

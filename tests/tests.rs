@@ -26,6 +26,7 @@ mod msg_schema;
 mod node_run;
 mod node_sockets;
 mod physics_models;
+mod predict;
 mod record_files;
 mod record_memory;
 mod record_replay;

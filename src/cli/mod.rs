@@ -12,6 +12,7 @@ pub mod frames;
 pub mod inspect;
 pub mod log_filter;
 pub mod plot;
+pub mod predict;
 pub mod progress;
 pub mod replay;
 pub mod run;
@@ -44,6 +45,9 @@ pub enum Command {
     Run(run::RunArgs),
     /// Fly a launch config offline as fast as possible and print a summary.
     Simulate(simulate::SimulateArgs),
+    /// Where the sonde will burst and land, as a distribution: a seeded Monte Carlo ensemble
+    /// of whole flights on all cores, from launch, from a time or from a recording.
+    Predict(predict::PredictArgs),
     /// Write a simulated flight's RS41 frames as rawhex, xorhex, bits, wav audio or raw IQ.
     Frames(frames::FramesArgs),
     /// Decode RS41 frames (rawhex, xorhex, bits, wav or raw IQ) into decoder JSON, one object per
@@ -131,6 +135,7 @@ pub fn run_cli(cli: Cli, ros: crate::transport::RosArgs) -> anyhow::Result<ExitC
     match cli.command {
         Command::Run(args) => run::run(args, ros),
         Command::Simulate(args) => simulate::run(args),
+        Command::Predict(args) => predict::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Decode(args) => decode::run(args),
         Command::Frames(args) => frames::run(args),

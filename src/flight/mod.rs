@@ -76,6 +76,7 @@ pub mod failure;
 pub mod ground;
 pub mod model;
 pub mod params;
+pub mod scatter;
 pub mod train;
 
 pub use descent::{DescentParams, Landing, ParachuteParams};
@@ -85,7 +86,7 @@ pub use model::{FlightSystem, rotation};
 pub use params::{BallModel, BallParams, FlightParams, InitialParams, RadioParams, StringParams};
 pub use train::{LinePart, PayloadParams, PayloadSegment, TrainError, TrainPart, UnwinderPart};
 
-use crate::physics::balloon::{Balloon, BalloonError};
+use crate::physics::balloon::{Balloon, BalloonError, Fill};
 use crate::physics::gust::GustError;
 use crate::physics::wind::{Wind, WindError};
 use crate::solver::{
@@ -352,10 +353,24 @@ impl Flight {
                 .map(|p| p.line.elements)
                 .sum::<usize>();
         params.failure.validate(elements)?;
+        positive("balloon.drag_factor", params.balloon.drag_factor)?;
+        params.scatter.validate()?;
+        let draw = scatter::draw(&params.scatter, seed);
+        params.balloon.drag_factor *= draw.drag_factor;
+        if let BallModel::Gas(b) = &mut params.balloon.model {
+            b.fill = match b.fill {
+                Fill::NozzleLiftKg(n) => Fill::NozzleLiftKg(n * draw.fill_factor),
+                Fill::FreeLiftKg(f) => Fill::FreeLiftKg(f * draw.fill_factor),
+            };
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let wind = params
             .wind
             .build(params.wind_table_csv.as_deref(), &mut rng)?;
+        let wind = match draw.wind_error {
+            Some(e) => wind.with_mean_error(e),
+            None => wind,
+        };
         let string_mass = s.mass_per_length_kgpm * s.full_length_m;
         let chute_mass = match &params.parachute {
             Some(c) => {
@@ -634,6 +649,26 @@ impl Flight {
             .pending_wind
             .partition_point(|(t, _)| t.total_cmp(&from_time_s).is_le());
         self.pending_wind.insert(at, (from_time_s, wind));
+    }
+
+    /// Gives a copy of a flight in progress its own draw of the uncertain inputs still ahead,
+    /// for an ensemble member (`sondetwin predict --at`): the balloon's drag factor is
+    /// multiplied by the draw of `scatter` with `seed`, the wind in use gets the draw's mean
+    /// error, and before the burst (with `burst_scatter`) the burst diameter is scattered
+    /// about the one it had. The fill is behind the flight. Meant for a flight flown without
+    /// scatter: a second call scatters again on top of the first.
+    pub fn rescatter(&mut self, scatter: &scatter::ScatterParams, burst_scatter: bool, seed: u64) {
+        let d = scatter::draw_always(scatter, seed);
+        self.sys.params.balloon.drag_factor *= d.drag_factor;
+        if let Some(e) = d.wind_error {
+            self.sys.wind = self.sys.wind.clone().with_mean_error(e);
+        }
+        if burst_scatter && let Some(b) = &mut self.sys.balloon {
+            b.burst_diameter_m =
+                descent::scattered_burst_diameter_m(b.burst_diameter_m, d.burst_uniform);
+        }
+        self.seed = seed;
+        self.solver.invalidate_jacobian();
     }
 
     /// Puts the fields due by `t` in use (the last of them wins).

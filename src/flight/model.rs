@@ -847,7 +847,7 @@ impl FlightSystem {
                 norm_reg(&u),
                 dia,
                 air.viscosity_pas,
-            ));
+            )) * self.params.balloon.drag_factor;
             (area, u, cd)
         });
         let cda = match (&inflated, &self.descent) {

@@ -38,6 +38,9 @@ pub struct BallParams {
     pub model: BallModel,
     /// Drag law (default: `balloon`, the empirical law).
     pub drag: DragLaw,
+    /// Factor on the drag law's coefficient (default: `1.0`); `flight.scatter` multiplies it
+    /// by each flight's draw.
+    pub drag_factor: f64,
     /// Added-mass coefficient: Δm = c·ρ·V (default: `0.5`, a sphere).
     pub added_mass_coefficient: f64,
     /// Signed distance d of the aerodynamic centre from the mass centre along the symmetry
@@ -63,6 +66,7 @@ impl Default for BallParams {
         Self {
             model: BallModel::Gas(BalloonParams::default()),
             drag: DragLaw::Balloon,
+            drag_factor: 1.0,
             added_mass_coefficient: 0.5,
             aero_offset_m: 0.0,
             kappa: 1.0,
@@ -216,6 +220,9 @@ pub struct FlightParams {
     pub parachute: Option<ParachuteParams>,
     /// Burst, descent and the ground ([`DescentParams`]).
     pub descent: DescentParams,
+    /// The seeded scatter of the drag, the fill and the mean wind, for ensembles
+    /// ([`super::scatter::ScatterParams`]; default: none).
+    pub scatter: super::scatter::ScatterParams,
     /// A failure to fly, the line breaking ([`super::failure::FailureParams`]; default: none).
     pub failure: super::failure::FailureParams,
     /// The train as a list of parts, top to bottom ([`TrainPart`]), instead of `balloon`,
@@ -251,6 +258,7 @@ impl Default for FlightParams {
             event_window_s: 8.0,
             parachute: Some(ParachuteParams::default()),
             descent: DescentParams::default(),
+            scatter: Default::default(),
             failure: Default::default(),
             train: None,
             payloads: Vec::new(),

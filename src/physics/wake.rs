@@ -142,7 +142,7 @@ pub struct Wake {
 
 /// A standard normal draw (Box–Muller; one of the pair is used, so each draw takes two
 /// uniforms and the stream stays simple to reason about).
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn normal(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
     let u2: f64 = rng.random();
     (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()

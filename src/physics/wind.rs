@@ -10,6 +10,7 @@ use std::sync::Arc;
 
 use num_dual::Dual2_64;
 
+use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
@@ -291,6 +292,72 @@ impl DefaultProfile {
     }
 }
 
+/// Random Fourier modes of one horizontal component of a [`MeanWindError`].
+const ERROR_MODES: usize = 16;
+
+/// The error of a forecast mean wind, drawn for one member of an ensemble: the horizontal
+/// wind's speed scaled by a factor, plus a smooth random offset by altitude in each
+/// horizontal component.
+///
+/// The offset is a Gaussian process of standard deviation σ and correlation
+/// exp(−Δz²/(2L²)) in altitude, drawn as a sum of random Fourier features (Rahimi & Recht,
+/// 2007): σ·√(2/K)·Σ cos(κ_k z + φ_k), κ_k ~ N(0, 1/L²), φ_k ~ U(0, 2π). Smooth, so the
+/// air's acceleration and the Jacobian see exact derivatives; each member's error is one draw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeanWindError {
+    /// Factor on the horizontal mean wind.
+    pub speed_factor: f64,
+    /// (κ, φ) per mode and component (east, north), with the common amplitude σ·√(2/K).
+    modes: [[(f64, f64); ERROR_MODES]; 2],
+    amplitude_mps: f64,
+}
+
+impl MeanWindError {
+    /// Draws an error: speed factor 1 + `speed_sigma`·N(0, 1) (floored at 0), offsets of
+    /// standard deviation `offset_sigma_mps` and correlation length `correlation_m`.
+    pub fn sample(
+        speed_sigma: f64,
+        offset_sigma_mps: f64,
+        correlation_m: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Self {
+        let speed_factor = (1.0 + speed_sigma * super::wake::normal(rng)).max(0.0);
+        let modes = std::array::from_fn(|_| {
+            std::array::from_fn(|_| {
+                let kappa = super::wake::normal(rng) / correlation_m;
+                let phase = rng.random::<f64>() * std::f64::consts::TAU;
+                (kappa, phase)
+            })
+        });
+        Self {
+            speed_factor,
+            modes,
+            amplitude_mps: offset_sigma_mps * (2.0 / ERROR_MODES as f64).sqrt(),
+        }
+    }
+
+    /// The offset at altitude `z_m` (east, north), m/s.
+    pub fn offset_mps<T: Scalar>(&self, z_m: T) -> [T; 2] {
+        self.modes.map(|modes| {
+            modes.iter().fold(T::from(0.0), |sum, &(kappa, phase)| {
+                sum + (z_m * kappa + phase).cos() * self.amplitude_mps
+            })
+        })
+    }
+
+    fn apply<T: Scalar>(&self, z_m: T, v: [T; 3]) -> [T; 3] {
+        if self.amplitude_mps == 0.0 {
+            return [v[0] * self.speed_factor, v[1] * self.speed_factor, v[2]];
+        }
+        let o = self.offset_mps(z_m);
+        [
+            v[0] * self.speed_factor + o[0],
+            v[1] * self.speed_factor + o[1],
+            v[2],
+        ]
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 enum MeanWind {
     Calm,
@@ -305,6 +372,8 @@ enum MeanWind {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Wind {
     mean: MeanWind,
+    /// The forecast's error on the mean wind, for an ensemble member ([`MeanWindError`]).
+    error: Option<Arc<MeanWindError>>,
     gusts: Option<Gusts>,
     vertical: Option<VerticalAirMotion>,
 }
@@ -320,6 +389,7 @@ impl Wind {
     pub fn calm() -> Self {
         Self {
             mean: MeanWind::Calm,
+            error: None,
             gusts: None,
             vertical: None,
         }
@@ -332,6 +402,7 @@ impl Wind {
     pub fn paper() -> Self {
         Self {
             mean: MeanWind::Paper,
+            error: None,
             gusts: None,
             vertical: None,
         }
@@ -341,6 +412,7 @@ impl Wind {
     pub fn profile(params: DefaultProfile) -> Self {
         Self {
             mean: MeanWind::Profile(params),
+            error: None,
             gusts: None,
             vertical: None,
         }
@@ -350,6 +422,7 @@ impl Wind {
     pub fn table(table: WindTable) -> Self {
         Self {
             mean: MeanWind::Table(Arc::new(table)),
+            error: None,
             gusts: None,
             vertical: None,
         }
@@ -408,13 +481,29 @@ impl Wind {
         self.vertical.as_ref()
     }
 
-    /// Mean wind only (no gusts) at altitude `z_m`, m/s (east, north, up).
+    /// The same wind with the mean profile's error `error` (replacing any previous one).
+    pub fn with_mean_error(mut self, error: MeanWindError) -> Self {
+        self.error = Some(Arc::new(error));
+        self
+    }
+
+    /// The mean profile's error, if any.
+    pub fn mean_error(&self) -> Option<&MeanWindError> {
+        self.error.as_deref()
+    }
+
+    /// Mean wind only (no gusts) at altitude `z_m`, m/s (east, north, up), with its error if
+    /// the wind has one.
     pub fn mean_velocity<T: Scalar>(&self, z_m: T) -> [T; 3] {
-        match &self.mean {
+        let v = match &self.mean {
             MeanWind::Calm => [T::from(0.0); 3],
             MeanWind::Paper => paper_polynomial(z_m),
             MeanWind::Profile(p) => p.velocity(z_m),
             MeanWind::Table(t) => t.velocity(z_m),
+        };
+        match &self.error {
+            Some(e) => e.apply(z_m, v),
+            None => v,
         }
     }
 

@@ -1,0 +1,291 @@
+//! `sondetwin predict`: where the sonde will burst and land, as a distribution: a seeded Monte
+//! Carlo ensemble of whole flights on all cores ([`crate::predict`]).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use serde::Serialize;
+
+use crate::config;
+use crate::downlink::gps::Geodetic;
+use crate::flight::Flight;
+use crate::flight::scatter::ScatterParams;
+use crate::predict::{self, EnsembleOptions, Prediction};
+
+/// Arguments of `sondetwin predict`.
+#[derive(Debug, Args)]
+pub struct PredictArgs {
+    /// Launch config (ROS 2 parameter-file YAML), e.g. launch-config/default.yaml; not needed
+    /// with --from, which predicts from a recording's own config.
+    #[arg(required_unless_present = "from")]
+    pub config: Option<PathBuf>,
+    /// Members of the ensemble.
+    #[arg(long, default_value_t = 100)]
+    pub runs: usize,
+    /// Predict from a recorded run: it is re-flown (its config, seed and wind inputs) to its
+    /// end, or to --at, and the ensemble starts from that state.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub from: Option<PathBuf>,
+    /// Start the ensemble at this simulated time, s: the config's own flight (or the
+    /// recording's) is flown there first and each member continues from its state.
+    #[arg(long, value_name = "T")]
+    pub at: Option<f64>,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Keep the config's fluctuation models (gusts, vertical air motion, wake) in the members;
+    /// about six times slower, and the landing moves little next to the forecast's error.
+    #[arg(long)]
+    pub fluctuations: bool,
+    /// Do not scatter the burst diameter (Weibull about the configured one).
+    #[arg(long)]
+    pub no_burst_scatter: bool,
+    /// Print the prediction as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Draw the landing cloud, its ellipses and the tracks into this PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
+    /// Override a launch-config key, e.g. --set flight.scatter.wind_offset_sigma_mps=3
+    /// (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// What `predict --json` prints.
+#[derive(Debug, Serialize)]
+struct Report<'a> {
+    /// Simulated time the ensemble started from, s (0: launch).
+    start_time_s: f64,
+    /// The config's seed; member i flies seed + 1 + i.
+    seed: u64,
+    threads: usize,
+    fluctuations: bool,
+    burst_scatter: bool,
+    scatter: ScatterReport,
+    wall_time_s: f64,
+    prediction: &'a Prediction,
+    /// Each member's burst (time, altitude) and landing (time, east and north).
+    members: &'a [predict::Member],
+}
+
+#[derive(Debug, Serialize)]
+struct ScatterReport {
+    drag_ratio_sigma: f64,
+    fill_ratio_sigma: f64,
+    wind_speed_ratio_sigma: f64,
+    wind_offset_sigma_mps: f64,
+    wind_correlation_m: f64,
+}
+
+impl From<ScatterParams> for ScatterReport {
+    fn from(s: ScatterParams) -> Self {
+        Self {
+            drag_ratio_sigma: s.drag_ratio_sigma,
+            fill_ratio_sigma: s.fill_ratio_sigma,
+            wind_speed_ratio_sigma: s.wind_speed_ratio_sigma,
+            wind_offset_sigma_mps: s.wind_offset_sigma_mps,
+            wind_correlation_m: s.wind_correlation_m,
+        }
+    }
+}
+
+/// Runs `sondetwin predict`.
+pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
+    if let Some(t) = args.at {
+        if !(t.is_finite() && t >= 0.0) {
+            bail!("--at {t}: must be a simulated time in seconds >= 0");
+        }
+    }
+    if args.threads == Some(0) {
+        bail!("--threads 0: give at least 1 (default: every core)");
+    }
+    let (loaded, replayed) = match (&args.from, &args.config) {
+        (Some(rec), _) => {
+            let (l, r) = super::simulate::load_recorded(rec, &args.set, false)?;
+            (l, Some(r))
+        }
+        (None, Some(path)) => (config::load(path, &args.set)?, None),
+        (None, None) => bail!("name a launch config, or a recording with --from"),
+    };
+    let c = &loaded.config;
+    let scatter = if c.flight.scatter.is_none() {
+        ScatterParams::ENSEMBLE
+    } else {
+        c.flight.scatter
+    };
+    let opts = EnsembleOptions {
+        runs: args.runs,
+        threads: args
+            .threads
+            .unwrap_or_else(|| EnsembleOptions::default().threads),
+        scatter,
+        burst_scatter: !args.no_burst_scatter,
+        fluctuations: args.fluctuations,
+        ..EnsembleOptions::default()
+    };
+    let started = Instant::now();
+    // Where the members start: launch, or the state of the unscattered flight at --at (or at
+    // the end of the recording).
+    let start_at = match (&args.from, args.at) {
+        (_, Some(t)) => Some(t),
+        (Some(path), None) => {
+            let rec = crate::record::Recording::open(path)?;
+            let r = replayed.as_ref().expect("loaded with the recording");
+            let end = rec
+                .time_range_ns()
+                .map_or(0.0, |(_, b)| (b as i64 - r.launch_utc_ns) as f64 * 1e-9);
+            Some(end.max(0.0))
+        }
+        (None, None) => None,
+    };
+    let start: Option<Flight> = match start_at {
+        None => None,
+        Some(t) => {
+            let mut nominal = loaded.clone();
+            nominal.config.flight = predict::member_params(
+                &c.flight,
+                &EnsembleOptions {
+                    scatter: ScatterParams::default(),
+                    burst_scatter: c.flight.descent.burst_scatter,
+                    // A recording is re-flown as it was run, to reproduce its state.
+                    fluctuations: opts.fluctuations || replayed.is_some(),
+                    ..opts.clone()
+                },
+            );
+            let result = super::simulate::simulate(
+                &nominal,
+                replayed.as_ref(),
+                Some(t.max(1e-3)),
+                None,
+                1.0,
+                !args.json,
+            )
+            .with_context(|| format!("flying the config to --at {t} s"))?;
+            let f = result.twin.flight().clone();
+            if f.landing().is_some() {
+                bail!(
+                    "the flight has landed by {:.1} s: nothing left to predict (give an earlier --at)",
+                    f.time_s()
+                );
+            }
+            Some(f)
+        }
+    };
+    let bar = super::progress::bar(opts.runs as u64, "members");
+    let members = predict::run_ensemble(&c.flight, c.seed, start.as_ref(), &opts, &|done| {
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let site = Geodetic {
+        lat_deg: c.launch.latitude_deg,
+        lon_deg: c.launch.longitude_deg,
+        alt_m: c.launch.altitude_m,
+    };
+    let p = predict::summarize(&members, site);
+    let wall = started.elapsed().as_secs_f64();
+    if let Some(path) = &args.plot {
+        predict::plot::render_png(&members, &p, path)?;
+    }
+    let start_time_s = start.as_ref().map_or(0.0, Flight::time_s);
+    if args.json {
+        let report = Report {
+            start_time_s,
+            seed: c.seed,
+            threads: opts.threads,
+            fluctuations: opts.fluctuations,
+            burst_scatter: opts.burst_scatter,
+            scatter: scatter.into(),
+            wall_time_s: wall,
+            prediction: &p,
+            members: &members,
+        };
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print_text(&p, &opts, c.seed, start_time_s, wall);
+        if let Some(path) = &args.plot {
+            println!("plot            {}", path.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_text(p: &Prediction, opts: &EnsembleOptions, seed: u64, start_s: f64, wall: f64) {
+    let from = if start_s > 0.0 {
+        format!("from t = {start_s:.1} s")
+    } else {
+        "from launch".to_string()
+    };
+    println!(
+        "ensemble        {} members {from} (seeds {}..={}), {} threads, fluctuation models {}",
+        p.runs,
+        predict::member_seed(seed, 0),
+        predict::member_seed(seed, p.runs.saturating_sub(1)),
+        opts.threads,
+        if opts.fluctuations { "on" } else { "off" }
+    );
+    let s = &opts.scatter;
+    println!(
+        "scatter         drag ±{:.0} %, fill ±{:.0} %, wind speed ±{:.0} %, wind error {:.1} m/s per component over {:.0} m{}",
+        s.drag_ratio_sigma * 100.0,
+        s.fill_ratio_sigma * 100.0,
+        s.wind_speed_ratio_sigma * 100.0,
+        s.wind_offset_sigma_mps,
+        s.wind_correlation_m,
+        if opts.burst_scatter {
+            ", burst diameter (Weibull)"
+        } else {
+            ""
+        }
+    );
+    match &p.burst_altitude_m {
+        Some(b) => println!(
+            "burst altitude  mean {:.0} m, sd {:.0} m ({:.0} to {:.0} m above the launch point)",
+            b.mean, b.sd, b.min, b.max
+        ),
+        None => println!("burst altitude  no member burst while flown"),
+    }
+    if let Some(t) = &p.landing_time_s {
+        println!(
+            "landing time    mean {:.0} s, sd {:.0} s ({:.0} to {:.0} s)",
+            t.mean, t.sd, t.min, t.max
+        );
+    }
+    println!("landed          {} of {}", p.landed, p.runs);
+    if let Some(l) = &p.landing {
+        println!(
+            "landing         mean {:.5}° {}, {:.5}° {} ({:.1} km east, {:.1} km north of launch)",
+            l.mean_lat_deg.abs(),
+            if l.mean_lat_deg >= 0.0 { "N" } else { "S" },
+            l.mean_lon_deg.abs(),
+            if l.mean_lon_deg >= 0.0 { "E" } else { "W" },
+            l.mean_east_m / 1000.0,
+            l.mean_north_m / 1000.0
+        );
+        println!(
+            "spread          sd {:.2} km east, {:.2} km north, correlation {:+.2}",
+            l.sd_east_m / 1000.0,
+            l.sd_north_m / 1000.0,
+            l.correlation
+        );
+        for e in [&l.ellipse_50, &l.ellipse_95] {
+            println!(
+                "ellipse {:>2.0} %    semi-axes {:.2} × {:.2} km, major axis {:.0}° from north; ±{:.4}° latitude, ±{:.4}° longitude",
+                e.probability * 100.0,
+                e.semi_major_m / 1000.0,
+                e.semi_minor_m / 1000.0,
+                e.major_axis_bearing_deg,
+                e.half_extent_lat_deg,
+                e.half_extent_lon_deg
+            );
+        }
+    }
+    println!("wall time       {wall:.2} s");
+}

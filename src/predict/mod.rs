@@ -1,0 +1,454 @@
+//! Landing prediction: a seeded Monte Carlo ensemble of whole flights with the full train's
+//! dynamics, each member drawing its burst diameter, drag, fill and mean-wind error
+//! ([`crate::flight::scatter`]), flown on all cores; and the statistics of where they burst
+//! and land (mean, 50 % and 95 % ellipses).
+//!
+//! # Design
+//! - A member is an ordinary [`Flight`]: built from the config with its own seed (from launch),
+//!   or a copy of a flight in progress given a fresh draw of what is still ahead
+//!   ([`Flight::rescatter`]). Nothing here is a reduced model.
+//! - Members run on scoped threads taking the next index from a shared counter; results are
+//!   kept by index, so the ensemble is the same whatever the number of threads.
+//! - Pure apart from the threads: no I/O, no clock.
+
+pub mod plot;
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use serde::Serialize;
+
+use crate::downlink::gps::{Geodetic, local_to_geodetic};
+use crate::flight::scatter::ScatterParams;
+use crate::flight::{Flight, FlightError, FlightParams, StepOutcome};
+
+/// How to fly an ensemble.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnsembleOptions {
+    /// Members.
+    pub runs: usize,
+    /// Worker threads (at least 1).
+    pub threads: usize,
+    /// The scatter each member draws.
+    pub scatter: ScatterParams,
+    /// Scatter the burst diameter too (Weibull, [`crate::flight::descent`]).
+    pub burst_scatter: bool,
+    /// Keep the config's fluctuation models (gusts, vertical air motion, the wake); off, a
+    /// member flies the mean wind and its error only, about six times faster.
+    pub fluctuations: bool,
+    /// Interval of the tracks kept for the plot, s of simulated time.
+    pub track_interval_s: f64,
+    /// A member that has not landed by this simulated time is given up, s.
+    pub max_time_s: f64,
+}
+
+impl Default for EnsembleOptions {
+    fn default() -> Self {
+        Self {
+            runs: 100,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            scatter: ScatterParams::ENSEMBLE,
+            burst_scatter: true,
+            fluctuations: false,
+            track_interval_s: 30.0,
+            max_time_s: 6.0 * 3600.0,
+        }
+    }
+}
+
+/// The seed of member `index` of an ensemble whose config has seed `base`.
+pub fn member_seed(base: u64, index: usize) -> u64 {
+    base.wrapping_add(1 + index as u64)
+}
+
+/// One member's flight.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Member {
+    /// Its seed.
+    pub seed: u64,
+    /// Burst time, s, and altitude of the ball above the launch point, m (none: it had
+    /// burst before the ensemble started, or never did).
+    pub burst: Option<(f64, f64)>,
+    /// Landing time, s, and position east, north of the launch point, m (none: not landed
+    /// by [`EnsembleOptions::max_time_s`]).
+    pub landing: Option<(f64, [f64; 2])>,
+    /// The radio's positions (east, north, up; m) every [`EnsembleOptions::track_interval_s`].
+    #[serde(skip)]
+    pub track: Vec<[f64; 3]>,
+}
+
+/// Why an ensemble failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PredictError {
+    /// A member could not be built or flown.
+    #[error("ensemble member {index} (seed {seed}): {source}")]
+    Member {
+        /// Its index.
+        index: usize,
+        /// Its seed.
+        seed: u64,
+        /// What failed.
+        source: FlightError,
+    },
+    /// Nothing to fly.
+    #[error("--runs must be at least 2 (a spread needs two members), got {0}")]
+    TooFewRuns(usize),
+}
+
+/// The flight parameters every member flies: `params` with the ensemble's scatter and, unless
+/// asked to keep them, without the fluctuation models.
+pub fn member_params(params: &FlightParams, opts: &EnsembleOptions) -> FlightParams {
+    let mut p = params.clone();
+    p.scatter = opts.scatter;
+    p.descent.burst_scatter = opts.burst_scatter;
+    if !opts.fluctuations {
+        p.wind.gusts.enabled = false;
+        p.wind.vertical.enabled = false;
+        p.balloon.wake.enabled = false;
+    }
+    p
+}
+
+/// Flies one member to its landing (or `max_time_s`), keeping its track.
+fn fly(mut f: Flight, opts: &EnsembleOptions) -> Result<Member, FlightError> {
+    let mut burst = None;
+    let mut landing = None;
+    let mut track = Vec::new();
+    let mut next_track = f.time_s();
+    let sample = |f: &Flight| {
+        let q = f.solver().positions();
+        [q[0], q[1], q[2]]
+    };
+    while landing.is_none() && f.time_s() < opts.max_time_s {
+        while f.time_s() >= next_track {
+            track.push(sample(&f));
+            next_track += opts.track_interval_s;
+        }
+        match f.step()? {
+            StepOutcome::Burst {
+                time_s, altitude_m, ..
+            } => burst = Some((time_s, altitude_m)),
+            StepOutcome::Landed(l) => {
+                landing = Some((l.time_s, [l.position_m[0], l.position_m[1]]))
+            }
+            _ => {}
+        }
+    }
+    track.push(sample(&f));
+    Ok(Member {
+        seed: f.seed(),
+        burst,
+        landing,
+        track,
+    })
+}
+
+/// Flies the ensemble: from launch (`start` none: each member built from `params` with
+/// [`member_seed`]), or from a copy of the flight `start` in progress, each copy given its
+/// member's draw of what is still ahead. `progress` is told each member that finishes.
+pub fn run_ensemble(
+    params: &FlightParams,
+    base_seed: u64,
+    start: Option<&Flight>,
+    opts: &EnsembleOptions,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<Member>, PredictError> {
+    if opts.runs < 2 {
+        return Err(PredictError::TooFewRuns(opts.runs));
+    }
+    let member = member_params(params, opts);
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<Member, PredictError>>>> =
+        Mutex::new((0..opts.runs).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..opts.threads.clamp(1, opts.runs) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= opts.runs || failed.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let seed = member_seed(base_seed, i);
+                    let flight = match start {
+                        None => Flight::new(member.clone(), seed),
+                        Some(f) => {
+                            let mut f = f.clone();
+                            f.rescatter(&opts.scatter, opts.burst_scatter, seed);
+                            Ok(f)
+                        }
+                    };
+                    let r = flight.and_then(|f| fly(f, opts)).map_err(|source| {
+                        failed.store(true, Ordering::Relaxed);
+                        PredictError::Member {
+                            index: i,
+                            seed,
+                            source,
+                        }
+                    });
+                    results.lock().unwrap()[i] = Some(r);
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+                }
+            });
+        }
+    });
+    let mut out = Vec::with_capacity(opts.runs);
+    for r in results.into_inner().unwrap() {
+        match r {
+            Some(r) => out.push(r?),
+            // Skipped after another member failed; that failure is returned below.
+            None => continue,
+        }
+    }
+    Ok(out)
+}
+
+/// Mean, standard deviation and range of a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Spread {
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation.
+    pub sd: f64,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl Spread {
+    /// The spread of `values` (none when empty).
+    pub fn of(values: &[f64]) -> Option<Self> {
+        if values.is_empty() {
+            return None;
+        }
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        Some(Self {
+            mean,
+            sd: var.sqrt(),
+            min: values.iter().copied().fold(f64::INFINITY, f64::min),
+            max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        })
+    }
+}
+
+/// A confidence ellipse of the landing points, from their covariance under a bivariate normal
+/// law: the semi-axes are √(λ·k) with λ the covariance's eigenvalues and k = −2·ln(1 − p),
+/// the χ² quantile of two degrees of freedom.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ellipse {
+    /// Probability p that a landing falls inside.
+    pub probability: f64,
+    /// Semi-major axis, m.
+    pub semi_major_m: f64,
+    /// Semi-minor axis, m.
+    pub semi_minor_m: f64,
+    /// Bearing of the major axis, degrees clockwise from north, in [0, 180).
+    pub major_axis_bearing_deg: f64,
+    /// Half the ellipse's extent in latitude, degrees.
+    pub half_extent_lat_deg: f64,
+    /// Half the ellipse's extent in longitude, degrees.
+    pub half_extent_lon_deg: f64,
+}
+
+/// The landing points' statistics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LandingSpread {
+    /// Mean landing point east and north of the launch point, m.
+    pub mean_east_m: f64,
+    /// See `mean_east_m`.
+    pub mean_north_m: f64,
+    /// Mean landing point, WGS84 latitude, degrees.
+    pub mean_lat_deg: f64,
+    /// Mean landing point, WGS84 longitude, degrees.
+    pub mean_lon_deg: f64,
+    /// Standard deviation east, m.
+    pub sd_east_m: f64,
+    /// Standard deviation north, m.
+    pub sd_north_m: f64,
+    /// East–north correlation.
+    pub correlation: f64,
+    /// The 50 % ellipse.
+    pub ellipse_50: Ellipse,
+    /// The 95 % ellipse.
+    pub ellipse_95: Ellipse,
+}
+
+/// What `predict` reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Prediction {
+    /// Members flown.
+    pub runs: usize,
+    /// Members that landed.
+    pub landed: usize,
+    /// Burst altitudes above the launch point, m (of the members that burst while flown).
+    pub burst_altitude_m: Option<Spread>,
+    /// Burst times, s.
+    pub burst_time_s: Option<Spread>,
+    /// Landing times, s.
+    pub landing_time_s: Option<Spread>,
+    /// Where they landed (none: fewer than two landed).
+    pub landing: Option<LandingSpread>,
+}
+
+/// Sample covariance (cee, cen, cnn) of points.
+fn covariance(points: &[[f64; 2]]) -> ([f64; 2], [f64; 3]) {
+    let n = points.len() as f64;
+    let m = [0, 1].map(|k| points.iter().map(|p| p[k]).sum::<f64>() / n);
+    let mut c = [0.0; 3];
+    for p in points {
+        let (e, nn) = (p[0] - m[0], p[1] - m[1]);
+        c[0] += e * e;
+        c[1] += e * nn;
+        c[2] += nn * nn;
+    }
+    let d = (n - 1.0).max(1.0);
+    (m, c.map(|x| x / d))
+}
+
+/// The `probability` ellipse of covariance `c` (cee, cen, cnn), with metres per degree of
+/// latitude and longitude at the mean point.
+fn ellipse(c: [f64; 3], probability: f64, m_per_deg: [f64; 2]) -> Ellipse {
+    let k = -2.0 * (1.0 - probability).ln();
+    let (a, b, d) = (c[0], c[1], c[2]);
+    let mid = 0.5 * (a + d);
+    let rad = (0.25 * (a - d).powi(2) + b * b).sqrt();
+    let (l1, l2) = (mid + rad, (mid - rad).max(0.0));
+    // Angle of the major axis from east, counter-clockwise; bearing is from north, clockwise.
+    let theta = 0.5 * (2.0 * b).atan2(a - d);
+    let bearing = (90.0 - theta.to_degrees()).rem_euclid(180.0);
+    Ellipse {
+        probability,
+        semi_major_m: (l1 * k).sqrt(),
+        semi_minor_m: (l2 * k).sqrt(),
+        major_axis_bearing_deg: bearing,
+        half_extent_lat_deg: (d * k).sqrt() / m_per_deg[0],
+        half_extent_lon_deg: (a * k).sqrt() / m_per_deg[1],
+    }
+}
+
+/// The statistics of an ensemble launched from `site`.
+pub fn summarize(members: &[Member], site: Geodetic) -> Prediction {
+    let bursts: Vec<(f64, f64)> = members.iter().filter_map(|m| m.burst).collect();
+    let landings: Vec<(f64, [f64; 2])> = members.iter().filter_map(|m| m.landing).collect();
+    let points: Vec<[f64; 2]> = landings.iter().map(|l| l.1).collect();
+    let landing = (points.len() >= 2).then(|| {
+        let (m, c) = covariance(&points);
+        let g = local_to_geodetic(site, [m[0], m[1], 0.0]);
+        // Metres per degree at the mean point, from the geodetic conversion itself.
+        let north = local_to_geodetic(site, [m[0], m[1] + 1000.0, 0.0]);
+        let east = local_to_geodetic(site, [m[0] + 1000.0, m[1], 0.0]);
+        let m_per_deg = [
+            1000.0 / (north.lat_deg - g.lat_deg),
+            1000.0 / (east.lon_deg - g.lon_deg),
+        ];
+        let (se, sn) = (c[0].sqrt(), c[2].sqrt());
+        LandingSpread {
+            mean_east_m: m[0],
+            mean_north_m: m[1],
+            mean_lat_deg: g.lat_deg,
+            mean_lon_deg: g.lon_deg,
+            sd_east_m: se,
+            sd_north_m: sn,
+            correlation: if se * sn > 0.0 { c[1] / (se * sn) } else { 0.0 },
+            ellipse_50: ellipse(c, 0.5, m_per_deg),
+            ellipse_95: ellipse(c, 0.95, m_per_deg),
+        }
+    });
+    Prediction {
+        runs: members.len(),
+        landed: landings.len(),
+        burst_altitude_m: Spread::of(&bursts.iter().map(|b| b.1).collect::<Vec<_>>()),
+        burst_time_s: Spread::of(&bursts.iter().map(|b| b.0).collect::<Vec<_>>()),
+        landing_time_s: Spread::of(&landings.iter().map(|l| l.0).collect::<Vec<_>>()),
+        landing,
+    }
+}
+
+/// Whether `point` (east, north, m) lies inside the ellipse of probability `p` of the
+/// landing covariance: its squared Mahalanobis distance from the mean is at most
+/// −2·ln(1 − p).
+pub fn inside_ellipse(spread: &LandingSpread, probability: f64, point: [f64; 2]) -> bool {
+    let (se, sn, r) = (spread.sd_east_m, spread.sd_north_m, spread.correlation);
+    let (a, b, d) = (se * se, r * se * sn, sn * sn);
+    let det = a * d - b * b;
+    if det <= 0.0 {
+        return false;
+    }
+    let (x, y) = (
+        point[0] - spread.mean_east_m,
+        point[1] - spread.mean_north_m,
+    );
+    let m2 = (d * x * x - 2.0 * b * x * y + a * y * y) / det;
+    m2 <= -2.0 * (1.0 - probability).ln()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn site() -> Geodetic {
+        Geodetic {
+            lat_deg: 60.0,
+            lon_deg: 25.0,
+            alt_m: 0.0,
+        }
+    }
+
+    fn member(landing: [f64; 2]) -> Member {
+        Member {
+            seed: 0,
+            burst: Some((5000.0, 33_000.0)),
+            landing: Some((7000.0, landing)),
+            track: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn ellipses_of_a_tilted_normal_cloud_hold_their_share_of_points() {
+        // A deterministic cloud: sd 3 km along 30° east of north, 1 km across.
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
+        let normal = crate::physics::wake::normal;
+        let (s, c) = (30f64.to_radians().sin(), 30f64.to_radians().cos());
+        let members: Vec<Member> = (0..4000)
+            .map(|_| {
+                let (u, v) = (3000.0 * normal(&mut rng), 1000.0 * normal(&mut rng));
+                member([10_000.0 + u * s + v * c, -5_000.0 + u * c - v * s])
+            })
+            .collect();
+        let p = summarize(&members, site());
+        let l = p.landing.unwrap();
+        println!("{l:?}");
+        assert!((l.ellipse_95.major_axis_bearing_deg - 30.0).abs() < 2.0);
+        let k95 = (-2.0 * 0.05f64.ln()).sqrt();
+        assert!((l.ellipse_95.semi_major_m / (3000.0 * k95) - 1.0).abs() < 0.05);
+        assert!((l.ellipse_95.semi_minor_m / (1000.0 * k95) - 1.0).abs() < 0.05);
+        for (prob, want) in [(0.5, 0.5), (0.95, 0.95)] {
+            let inside = members
+                .iter()
+                .filter(|m| inside_ellipse(&l, prob, m.landing.unwrap().1))
+                .count() as f64
+                / members.len() as f64;
+            assert!((inside - want).abs() < 0.02, "{prob}: {inside}");
+        }
+        // About 111.4 km per degree of latitude, 55.8 km per degree of longitude at 60° N.
+        let lat = l.ellipse_95.half_extent_lat_deg * 111_400.0;
+        let lon = l.ellipse_95.half_extent_lon_deg * 55_800.0;
+        let (se, sn) = (l.sd_east_m * k95, l.sd_north_m * k95);
+        assert!((lat / sn - 1.0).abs() < 0.01 && (lon / se - 1.0).abs() < 0.01);
+        assert_eq!(p.burst_altitude_m.unwrap().mean, 33_000.0);
+    }
+
+    #[test]
+    fn too_few_runs_are_refused() {
+        let opts = EnsembleOptions {
+            runs: 1,
+            ..Default::default()
+        };
+        let e = run_ensemble(&FlightParams::default(), 1, None, &opts, &|_| {}).unwrap_err();
+        assert!(e.to_string().contains("--runs"), "{e}");
+    }
+}

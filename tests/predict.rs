@@ -1,0 +1,187 @@
+//! `sondetwin predict` (issue 13): the ensemble's landing statistics, its independence from
+//! the number of threads, and its landing spread against independent `simulate` runs of the
+//! same scatter with other seeds.
+
+use std::process::Command;
+
+use serde_json::Value;
+
+fn sondetwin(args: &[&str]) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{args:?}: {e}: {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+fn config() -> String {
+    format!("{}/launch-config/default.yaml", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A short whole flight: the default train bursting at about 5 km (a 1.7 m burst diameter,
+/// scattered; without the latex film, whose unstretched diameter follows the burst diameter
+/// and would make so small a balloon float), at Δt = 0.5 s, so that a member flies in a few
+/// seconds. predict flies it without the fluctuation models.
+const SHORT: [&str; 10] = [
+    "--set",
+    "flight.balloon.model.gas.burst_diameter_m=1.7",
+    "--set",
+    "flight.balloon.model.gas.film.model=none",
+    "--set",
+    "flight.solver.dt_s=0.5",
+    "--set",
+    "downlink.after_landing_s=1",
+    "--set",
+    "seed=7",
+];
+
+fn predict(runs: usize, threads: usize) -> Value {
+    let (r, t) = (runs.to_string(), threads.to_string());
+    let cfg = config();
+    let mut args = vec![
+        "predict",
+        cfg.as_str(),
+        "--runs",
+        &r,
+        "--threads",
+        &t,
+        "--json",
+    ];
+    args.extend(SHORT);
+    sondetwin(&args)
+}
+
+fn get(v: &Value, path: &str) -> f64 {
+    path.split('.')
+        .fold(v, |v, k| &v[k])
+        .as_f64()
+        .unwrap_or_else(|| panic!("{path} missing in {v}"))
+}
+
+#[test]
+fn predict_reports_burst_and_landing_ellipses_the_same_on_one_thread_or_two() {
+    let two = predict(6, 2);
+    let one = predict(6, 1);
+    let p = &two["prediction"];
+    println!("{}", serde_json::to_string_pretty(p).unwrap());
+    assert_eq!(p["landed"], 6, "{p}");
+    // The same members whatever the threads: every figure of the prediction to the bit.
+    assert_eq!(one["prediction"], two["prediction"]);
+    let burst = get(p, "burst_altitude_m.mean");
+    assert!((3000.0..9000.0).contains(&burst), "{burst}");
+    assert!(get(p, "burst_altitude_m.sd") > 0.0);
+    let e50 = get(p, "landing.ellipse_50.semi_major_m");
+    let e95 = get(p, "landing.ellipse_95.semi_major_m");
+    // √(−2 ln 0.05) / √(−2 ln 0.5) = 2.08.
+    assert!((e95 / e50 - 2.0798).abs() < 1e-3, "{e50} {e95}");
+    assert!(get(p, "landing.ellipse_95.half_extent_lon_deg") > 0.0);
+    // The default wind blows from the west: the cloud lands east of the launch point.
+    assert!(get(p, "landing.mean_east_m") > 1000.0, "{p}");
+}
+
+#[test]
+fn predict_refuses_nonsense_with_a_reason() {
+    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .args(["predict", &config(), "--runs", "1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("--runs"), "{e}");
+    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .args([
+            "predict",
+            &config(),
+            "--set",
+            "flight.scatter.drag_ratio_sigma=2",
+        ])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("drag_ratio_sigma"),
+        "{e}"
+    );
+}
+
+/// Issue 13: the ensemble's landing spread is the spread of independent `simulate` runs of
+/// the same config and scatter with other seeds: the same distribution, by the two samples'
+/// means (within 3.5 standard errors of their difference) and standard deviations (their
+/// ratio within 0.45–2.2, the 99.8 % range of an F test at 16 against 16).
+#[test]
+fn predict_lands_like_independent_simulate_runs_with_other_seeds() {
+    const N: usize = 16;
+    let ens = predict(N, 2);
+    let p = &ens["prediction"];
+    assert_eq!(p["landed"], N as u64, "{p}");
+    // The scatter predict flew, written as the config keys simulate takes.
+    let s = &ens["scatter"];
+    let keys: Vec<String> = [
+        "drag_ratio_sigma",
+        "fill_ratio_sigma",
+        "wind_speed_ratio_sigma",
+        "wind_offset_sigma_mps",
+        "wind_correlation_m",
+    ]
+    .iter()
+    .map(|k| format!("flight.scatter.{k}={}", s[k]))
+    .chain([
+        "flight.descent.burst_scatter=true".to_string(),
+        "flight.wind.gusts.enabled=false".to_string(),
+        "flight.wind.vertical.enabled=false".to_string(),
+        "flight.balloon.wake.enabled=false".to_string(),
+    ])
+    .collect();
+    let cfg = config();
+    let landings: Vec<[f64; 2]> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..2)
+            .map(|half| {
+                let (keys, cfg) = (&keys, &cfg);
+                scope.spawn(move || {
+                    (0..N / 2)
+                        .map(|i| {
+                            let seed = format!("seed={}", 50_000 + 2 * i + half);
+                            let mut args = vec!["simulate", cfg.as_str(), "--json"];
+                            args.extend(SHORT);
+                            args.extend(["--set", seed.as_str()]);
+                            for k in keys {
+                                args.extend(["--set", k.as_str()]);
+                            }
+                            let v = sondetwin(&args);
+                            let pos = &v["flight"]["landing"]["position_m"];
+                            [pos[0].as_f64().unwrap(), pos[1].as_f64().unwrap()]
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    let n = landings.len() as f64;
+    for (k, axis) in ["east", "north"].iter().enumerate() {
+        let mean = landings.iter().map(|l| l[k]).sum::<f64>() / n;
+        let sd = (landings.iter().map(|l| (l[k] - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let (pm, psd) = (
+            get(p, &format!("landing.mean_{axis}_m")),
+            get(p, &format!("landing.sd_{axis}_m")),
+        );
+        let se = ((sd * sd + psd * psd) / n).sqrt();
+        println!(
+            "{axis}: predict mean {pm:.0} m sd {psd:.0} m; simulate mean {mean:.0} m sd {sd:.0} m; \
+             means {:.2} standard errors apart, sd ratio {:.2}",
+            (pm - mean).abs() / se,
+            psd / sd
+        );
+        assert!((pm - mean).abs() < 3.5 * se, "{axis} means");
+        assert!((0.45..2.2).contains(&(psd / sd)), "{axis} spreads");
+    }
+}

@@ -185,3 +185,61 @@ fn predict_lands_like_independent_simulate_runs_with_other_seeds() {
         assert!((0.45..2.2).contains(&(psd / sd)), "{axis} spreads");
     }
 }
+
+/// `--at T` starts every member from the config's own flight at T, and `--from` from a
+/// recording re-flown to that time: both start at T, all land, and their draws differ.
+#[test]
+fn predict_starts_from_a_time_and_from_a_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("short.mcap");
+    let cfg = config();
+    let mut args = vec!["simulate", cfg.as_str(), "--duration", "700", "--json"];
+    args.extend(SHORT);
+    // A recording re-flown keeps its own models: this one flies without the fluctuations.
+    for k in [
+        "flight.wind.gusts.enabled=false",
+        "flight.wind.vertical.enabled=false",
+        "flight.balloon.wake.enabled=false",
+    ] {
+        args.extend(["--set", k]);
+    }
+    let out = dir.path().join("short.mcap").display().to_string();
+    args.extend(["--out", out.as_str()]);
+    sondetwin(&args);
+    let mut at = vec![
+        "predict",
+        cfg.as_str(),
+        "--runs",
+        "3",
+        "--at",
+        "600",
+        "--json",
+    ];
+    at.extend(SHORT);
+    let recorded = rec.display().to_string();
+    let from = vec![
+        "predict",
+        "--from",
+        recorded.as_str(),
+        "--runs",
+        "3",
+        "--at",
+        "600",
+        "--json",
+    ];
+    for (what, v) in [("--at", sondetwin(&at)), ("--from", sondetwin(&from))] {
+        let start = get(&v, "start_time_s");
+        let p = &v["prediction"];
+        println!("{what}: start {start} s, {}", p["landing"]);
+        assert!((start - 600.0).abs() < 0.5, "{what}: {start}");
+        assert_eq!(p["landed"], 3, "{what}: {p}");
+        assert!(get(p, "landing.sd_east_m") > 10.0, "{what}: {p}");
+        // Every member flew on from 600 s: none burst before it.
+        let members = v["members"].as_array().unwrap();
+        assert!(
+            members
+                .iter()
+                .all(|m| m["burst"][0].as_f64().unwrap() > 600.0)
+        );
+    }
+}

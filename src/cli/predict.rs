@@ -26,7 +26,8 @@ pub struct PredictArgs {
     #[arg(long, default_value_t = 100)]
     pub runs: usize,
     /// Predict from a recorded run: it is re-flown (its config, seed and wind inputs) to its
-    /// end, or to --at, and the ensemble starts from that state.
+    /// end, or to --at, and the ensemble starts from that state (the members keep the
+    /// recording's fluctuation models, with which it was flown).
     #[arg(long, value_name = "FILE.mcap")]
     pub from: Option<PathBuf>,
     /// Start the ensemble at this simulated time, s: the config's own flight (or the

@@ -52,6 +52,7 @@ fn predict(runs: usize, threads: usize) -> Value {
         "--threads",
         &t,
         "--json",
+        "--burst-scatter",
     ];
     args.extend(SHORT);
     sondetwin(&args)
@@ -132,7 +133,7 @@ fn predict_lands_like_independent_simulate_runs_with_other_seeds() {
     .iter()
     .map(|k| format!("flight.scatter.{k}={}", s[k]))
     .chain([
-        "flight.descent.burst_scatter=true".to_string(),
+        format!("flight.descent.burst_scatter={}", ens["burst_scatter"]),
         "flight.wind.gusts.enabled=false".to_string(),
         "flight.wind.vertical.enabled=false".to_string(),
         "flight.balloon.wake.enabled=false".to_string(),

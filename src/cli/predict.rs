@@ -41,9 +41,11 @@ pub struct PredictArgs {
     /// about six times slower, and the landing moves little next to the forecast's error.
     #[arg(long)]
     pub fluctuations: bool,
-    /// Do not scatter the burst diameter (Weibull about the configured one).
+    /// Scatter the burst diameter too (the planners' Weibull, `flight.descent.burst_scatter`).
+    /// Off by default: with the shipped latex film (1 MPa) the balloon floats if its burst
+    /// diameter exceeds the nominal by about 5 %, and the Weibull's median is 9 % above it.
     #[arg(long)]
-    pub no_burst_scatter: bool,
+    pub burst_scatter: bool,
     /// Print the prediction as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -124,7 +126,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
             .threads
             .unwrap_or_else(|| EnsembleOptions::default().threads),
         scatter,
-        burst_scatter: !args.no_burst_scatter,
+        burst_scatter: args.burst_scatter || c.flight.descent.burst_scatter,
         fluctuations: args.fluctuations,
         ..EnsembleOptions::default()
     };
@@ -260,6 +262,12 @@ fn print_text(p: &Prediction, opts: &EnsembleOptions, seed: u64, start_s: f64, w
         );
     }
     println!("landed          {} of {}", p.landed, p.runs);
+    if p.landed < p.runs {
+        println!(
+            "                the others had not landed {:.0} h after launch: floating (a balloon that cannot reach its burst diameter)",
+            opts.max_time_s / 3600.0
+        );
+    }
     if let Some(l) = &p.landing {
         println!(
             "landing         mean {:.5}° {}, {:.5}° {} ({:.1} km east, {:.1} km north of launch)",

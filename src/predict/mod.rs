@@ -48,7 +48,7 @@ impl Default for EnsembleOptions {
             runs: 100,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             scatter: ScatterParams::ENSEMBLE,
-            burst_scatter: true,
+            burst_scatter: false,
             fluctuations: false,
             track_interval_s: 30.0,
             max_time_s: 6.0 * 3600.0,

@@ -6,16 +6,9 @@ use std::process::Command;
 
 use serde_json::Value;
 
+/// The binary's JSON output ([`crate::cli_frames::sondetwin`] fails the test on an error).
 fn sondetwin(args: &[&str]) -> Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = crate::cli_frames::sondetwin(args);
     serde_json::from_slice(&out.stdout)
         .unwrap_or_else(|e| panic!("{args:?}: {e}: {}", String::from_utf8_lossy(&out.stdout)))
 }

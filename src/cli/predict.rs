@@ -135,14 +135,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
     // the end of the recording).
     let start_at = match (&args.from, args.at) {
         (_, Some(t)) => Some(t),
-        (Some(path), None) => {
-            let rec = crate::record::Recording::open(path)?;
-            let r = replayed.as_ref().expect("loaded with the recording");
-            let end = rec
-                .time_range_ns()
-                .map_or(0.0, |(_, b)| (b as i64 - r.launch_utc_ns) as f64 * 1e-9);
-            Some(end.max(0.0))
-        }
+        (Some(_), None) => replayed.as_ref().map(|r| r.end_s),
         (None, None) => None,
     };
     let start: Option<Flight> = match start_at {

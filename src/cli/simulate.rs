@@ -529,6 +529,8 @@ pub struct Replayed {
     pub launch_utc_ns: i64,
     /// Accepted wind fields with the simulation time they were applied at, s.
     pub winds: Vec<(f64, crate::msg::WindField)>,
+    /// Simulation time of the recording's last message over all its parts, s.
+    pub end_s: f64,
 }
 
 /// The config as run, seed, launch time and accepted winds of a recording. A damaged
@@ -595,14 +597,18 @@ pub fn load_recorded(
     loaded.path = Some(path.to_owned());
     // The wind inputs of every part, in order: `NAME.part2.mcap`, `NAME.part3.mcap`, … beside
     // the first, as long as they exist.
+    let end_ns = |r: &crate::record::Recording| r.time_range_ns().map_or(0, |(_, b)| b);
     let mut recorded = crate::record::reader::winds_of(&rec)?;
+    let mut last_ns = end_ns(&rec);
     drop(rec);
     for number in 2.. {
         let part = crate::record::writer::part_path(path, number);
         if !part.exists() {
             break;
         }
-        recorded.extend(crate::record::reader::winds_of(&open(&part)?)?);
+        let r = open(&part)?;
+        recorded.extend(crate::record::reader::winds_of(&r)?);
+        last_ns = last_ns.max(end_ns(&r));
         tracing::info!("read the wind inputs of {}", part.display());
     }
     let winds = recorded
@@ -614,6 +620,7 @@ pub fn load_recorded(
         Replayed {
             launch_utc_ns,
             winds,
+            end_s: ((last_ns as i64 - launch_utc_ns) as f64 * 1e-9).max(0.0),
         },
     ))
 }

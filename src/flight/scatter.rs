@@ -142,7 +142,7 @@ pub fn draw(params: &ScatterParams, seed: u64) -> Draw {
 pub fn draw_always(params: &ScatterParams, seed: u64) -> Draw {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(SCATTER_STREAM);
-    let normal = crate::physics::wake::normal;
+    let normal = crate::physics::normal;
     // Floored well above 0: a factor of 0.5 is already a 5-σ draw at the largest σ allowed.
     let drag_factor = (1.0 + params.drag_ratio_sigma * normal(&mut rng)).max(0.2);
     let fill_factor = (1.0 + params.fill_ratio_sigma * normal(&mut rng)).max(0.2);

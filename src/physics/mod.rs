@@ -36,3 +36,11 @@ pub mod wind;
 pub trait Scalar: num_dual::DualNum<Primitive = f64> + Copy + 'static {}
 
 impl<T: num_dual::DualNum<Primitive = f64> + Copy + 'static> Scalar for T {}
+
+/// A standard normal draw (Box–Muller; one of the pair is used, so each draw takes two
+/// uniforms and the stream stays simple to reason about).
+pub(crate) fn normal(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rand::RngExt::random::<f64>(rng); // (0, 1]
+    let u2: f64 = rand::RngExt::random(rng);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}

@@ -32,7 +32,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
-use super::Scalar;
+use super::{Scalar, normal};
 
 /// Keys of the launch config's `flight.balloon.wake` block.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -138,14 +138,6 @@ pub struct Wake {
     phase_rad: Arc<[f64]>,
     plane_rad: Arc<[f64]>,
     offset_rad: f64,
-}
-
-/// A standard normal draw (Box–Muller; one of the pair is used, so each draw takes two
-/// uniforms and the stream stays simple to reason about).
-pub(crate) fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
 }
 
 impl Wake {

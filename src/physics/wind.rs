@@ -321,10 +321,10 @@ impl MeanWindError {
         correlation_m: f64,
         rng: &mut ChaCha8Rng,
     ) -> Self {
-        let speed_factor = (1.0 + speed_sigma * super::wake::normal(rng)).max(0.0);
+        let speed_factor = (1.0 + speed_sigma * super::normal(rng)).max(0.0);
         let modes = std::array::from_fn(|_| {
             std::array::from_fn(|_| {
-                let kappa = super::wake::normal(rng) / correlation_m;
+                let kappa = super::normal(rng) / correlation_m;
                 let phase = rng.random::<f64>() * std::f64::consts::TAU;
                 (kappa, phase)
             })

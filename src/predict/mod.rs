@@ -411,7 +411,7 @@ mod tests {
     fn ellipses_of_a_tilted_normal_cloud_hold_their_share_of_points() {
         // A deterministic cloud: sd 3 km along 30° east of north, 1 km across.
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
-        let normal = crate::physics::wake::normal;
+        let normal = crate::physics::normal;
         let (s, c) = (30f64.to_radians().sin(), 30f64.to_radians().cos());
         let members: Vec<Member> = (0..4000)
             .map(|_| {

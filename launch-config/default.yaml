@@ -46,3 +46,6 @@ radiosonde_twin:
       dds: {enabled: true, localhost_only: true}
       zenoh: {enabled: true}   # router on 7447 if one runs, else hosts 7447
     record: {enabled: true, dir: runs, flush_interval_s: 0.5, part_after_s: 14400}
+    # Landing prediction while flying, on the `prediction` topic: 8 members from the flight's
+    # state every 600 s of flight and right after burst, on one thread at the lowest priority.
+    prediction: {enabled: true, interval_s: 600, runs: 8}

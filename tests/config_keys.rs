@@ -146,6 +146,7 @@ fn every_leaf_key_can_be_set_alone_with_set_and_in_yaml() {
         "node",
         "transports",
         "record",
+        "prediction",
     ] {
         leaves(top, &mut keys);
     }

@@ -4,9 +4,9 @@
 use serde_reflection::{ContainerFormat, Format, Registry as Traced, Tracer, TracerConfig};
 use sondetwin::msg::definition::{Arity, BaseType, Primitive};
 use sondetwin::msg::{
-    FlightEvent, FlightState, FrameFlag, FrameTruth, Registry, RosMessage, Rs41Frame, StationLink,
-    Telemetry, WindField, builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs,
-    tf2_msgs, visualization_msgs,
+    FlightEvent, FlightState, FrameFlag, FrameTruth, LandingEllipse, LandingPrediction, Registry,
+    RosMessage, Rs41Frame, StationLink, Telemetry, WindField, builtin_interfaces, geometry_msgs,
+    rosgraph_msgs, sensor_msgs, std_msgs, tf2_msgs, visualization_msgs,
 };
 
 /// RIHS01 values published for ROS 2 Jazzy (from `shared/reference/ros2-zenoh-mcap.md`).
@@ -281,6 +281,8 @@ macro_rules! all_messages {
             (FrameTruth::TYPE_NAME, $f::<FrameTruth>()),
             (FrameFlag::TYPE_NAME, $f::<FrameFlag>()),
             (StationLink::TYPE_NAME, $f::<StationLink>()),
+            (LandingEllipse::TYPE_NAME, $f::<LandingEllipse>()),
+            (LandingPrediction::TYPE_NAME, $f::<LandingPrediction>()),
         ]
     };
 }
@@ -470,6 +472,35 @@ fn cdr_round_trips_every_project_message() {
         header: header(12.0),
         frame_number: 4012,
         flagged: true,
+    });
+    let ellipse = |p: f64| LandingEllipse {
+        probability: p,
+        semi_major_m: 9000.0 * p,
+        semi_minor_m: 4000.0 * p,
+        major_axis_bearing_deg: 71.5,
+        half_extent_lat_deg: 0.05,
+        half_extent_lon_deg: 0.11,
+    };
+    round_trip(LandingPrediction {
+        header: header(5400.0),
+        start_time_s: 5400.0,
+        members: 8,
+        landed: 7,
+        burst_ahead: true,
+        burst_altitude_mean_m: 34_300.0,
+        burst_altitude_sd_m: 170.0,
+        burst_time_mean_s: 5390.0,
+        landing_time_mean_s: 7400.0,
+        landing_time_sd_s: 12.0,
+        landing_latitude_deg: 60.94,
+        landing_longitude_deg: 25.21,
+        landing_east_m: 93_100.0,
+        landing_north_m: 14_700.0,
+        landing_sd_east_m: 1400.0,
+        landing_sd_north_m: 900.0,
+        landing_correlation: -0.2,
+        ellipse_50: ellipse(0.5),
+        ellipse_95: ellipse(0.95),
     });
     round_trip(WindField {
         header: header(0.0),

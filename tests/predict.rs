@@ -237,3 +237,102 @@ fn predict_starts_from_a_time_and_from_a_recording() {
         );
     }
 }
+
+/// Every message of `topic` in `path`, decoded, in log-time order.
+fn recorded<M: sondetwin::msg::RosMessage>(path: &std::path::Path, topic: &str) -> Vec<M> {
+    let bytes = std::fs::read(path).unwrap();
+    let mut v: Vec<(u64, M)> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| (m.log_time, M::from_cdr(&m.data).unwrap()))
+        .collect();
+    v.sort_by_key(|(t, _)| *t);
+    v.into_iter().map(|(_, m)| m).collect()
+}
+
+#[test]
+fn the_node_predicts_while_flying_and_its_prediction_at_burst_holds_the_real_landing() {
+    use sondetwin::msg::{FlightEvent, FlightState, LandingPrediction};
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("run.mcap");
+    let cfg = config();
+    let mut args = vec![
+        "run",
+        cfg.as_str(),
+        "--speed",
+        "max",
+        "--no-dds",
+        "--no-zenoh",
+        "--record",
+        rec.to_str().unwrap(),
+        "--set",
+        "prediction.interval_s=400",
+    ];
+    args.extend(SHORT);
+    let out = crate::cli_frames::sondetwin(&args);
+    let log = String::from_utf8_lossy(&out.stderr);
+    let counts = log
+        .lines()
+        .find(|l| l.starts_with("predictions: "))
+        .unwrap_or_else(|| panic!("no prediction summary\n{log}"));
+    println!("{counts}");
+    let published: usize = counts["predictions: ".len()..]
+        .split(' ')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+
+    let predictions: Vec<LandingPrediction> = recorded(&rec, "/radiosonde/prediction");
+    assert_eq!(predictions.len(), published, "{log}");
+    let events: Vec<FlightEvent> = recorded(&rec, "/radiosonde/events");
+    let time_of = |kind: u8| {
+        let e = events.iter().find(|e| e.kind == kind).unwrap();
+        e.header.stamp.sec as f64 + e.header.stamp.nanosec as f64 * 1e-9
+    };
+    let states: Vec<FlightState> = recorded(&rec, "/radiosonde/state");
+    let last = &states.last().unwrap().radio_pose.position;
+    let landing = [last.x, last.y];
+    let launch_s = time_of(FlightEvent::LAUNCH);
+    let burst_s = time_of(FlightEvent::BURST) - launch_s;
+    // The interval's first prediction, made during the ascent, predicts the burst too.
+    let first = &predictions[0];
+    assert!((first.start_time_s - 400.0).abs() < 0.2, "{first:?}");
+    assert!(
+        first.burst_ahead && first.burst_altitude_mean_m > 3000.0,
+        "{first:?}"
+    );
+    // The one made right after burst (within a tick of the state rate).
+    let at_burst = predictions
+        .iter()
+        .find(|p| !p.burst_ahead)
+        .unwrap_or_else(|| panic!("no prediction after burst: {predictions:?}"));
+    println!("burst at {burst_s:.2} s, landed at {landing:?} m; prediction at burst: {at_burst:?}");
+    assert!(
+        (-1e-6..0.2).contains(&(at_burst.start_time_s - burst_s)),
+        "{} vs {burst_s}",
+        at_burst.start_time_s
+    );
+    assert_eq!((at_burst.members, at_burst.landed), (8, 8));
+    assert!(at_burst.burst_altitude_mean_m.is_nan());
+    // The squared Mahalanobis distance of the real landing from the members' mean, against
+    // the 95 % ellipse's k = −2 ln 0.05.
+    let (se, sn, r) = (
+        at_burst.landing_sd_east_m,
+        at_burst.landing_sd_north_m,
+        at_burst.landing_correlation,
+    );
+    let (x, y) = (
+        landing[0] - at_burst.landing_east_m,
+        landing[1] - at_burst.landing_north_m,
+    );
+    let m2 = ((x / se).powi(2) - 2.0 * r * (x / se) * (y / sn) + (y / sn).powi(2)) / (1.0 - r * r);
+    let k95 = -2.0 * 0.05f64.ln();
+    println!(
+        "real landing {:.0} m east, {:.0} m north of the predicted mean: Mahalanobis² {m2:.2} (95 % ellipse: {k95:.2}, semi-axes {:.0} × {:.0} m)",
+        x, y, at_burst.ellipse_95.semi_major_m, at_burst.ellipse_95.semi_minor_m
+    );
+    assert!(m2 <= k95, "outside the 95 % ellipse");
+    // A spread, not a point: the forecast's wind error moves the members by hundreds of metres.
+    assert!(at_burst.ellipse_95.semi_major_m > 200.0, "{at_burst:?}");
+}

@@ -27,7 +27,8 @@ pub struct PredictArgs {
     pub runs: usize,
     /// Predict from a recorded run: it is re-flown (its config, seed and wind inputs) to its
     /// end, or to --at, and the ensemble starts from that state (the members keep the
-    /// recording's fluctuation models, with which it was flown).
+    /// recording's fluctuation models, with which it was flown, each member drawing its own
+    /// gusts ahead).
     #[arg(long, value_name = "FILE.mcap")]
     pub from: Option<PathBuf>,
     /// Start the ensemble at this simulated time, s: the config's own flight (or the

@@ -219,10 +219,12 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
         );
     }
     eprintln!(
-        "stopped ({}): {:.1} s simulated in {:.1} s wall, {} frames, {} wind fields applied, {} rejected, {} dropped{}",
+        "stopped ({}): {:.1} s simulated in {:.1} s wall (the flight {:.1} s, {:.1}× real time), {} frames, {} wind fields applied, {} rejected, {} dropped{}",
         summary.reason,
         summary.sim_time_s,
         summary.wall_time_s,
+        summary.flight_wall_time_s,
+        summary.sim_time_s / summary.flight_wall_time_s,
         summary.frames,
         summary.winds_applied,
         summary.winds_rejected,
@@ -232,6 +234,12 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
             .as_ref()
             .map_or(String::new(), crate::record::RecordSummary::describe)
     );
+    if let Some(p) = &summary.predictions {
+        eprintln!(
+            "predictions: {} published, {} superseded by a newer one before they started, {} unfinished at shutdown, {} failed",
+            p.published, p.superseded, p.unfinished, p.failed
+        );
+    }
     if let Some(failure) = &summary.failure {
         eprintln!("error: {failure}");
         return Ok(ExitCode::FAILURE);

@@ -147,6 +147,49 @@ impl RecordParams {
     }
 }
 
+/// Landing prediction while flying (`prediction:`): the node starts an ensemble of flights
+/// ([`crate::predict`]) from the flight's state and publishes what it predicts on
+/// `prediction` ([`crate::node::prediction`]).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PredictionParams {
+    /// Predict while flying (default: `false`; `launch-config/default.yaml` turns it on).
+    pub enabled: bool,
+    /// Simulated seconds between predictions (default: `600`); the first is made at this
+    /// time after launch. A prediction due while the last is still being computed waits;
+    /// one due while another waits replaces it (the flight is never slowed).
+    pub interval_s: f64,
+    /// Also predict from the state right after burst (default: `true`); that one is never
+    /// replaced by a later one.
+    pub at_burst: bool,
+    /// Members of each ensemble (default: `8`, at least 2).
+    pub runs: usize,
+    /// Worker threads of the ensembles, run at the lowest scheduling priority so the flight
+    /// keeps its core (default: `1`).
+    pub threads: usize,
+    /// Keep the flight's fluctuation models (gusts, vertical air motion, wake) in the members
+    /// (default: `false`: about six times cheaper, and the landing moves little next to the
+    /// forecast's error).
+    pub fluctuations: bool,
+    /// Scatter the burst diameter of members that have not burst yet (default: `false`; see
+    /// `sondetwin predict --burst-scatter`).
+    pub burst_scatter: bool,
+}
+
+impl Default for PredictionParams {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            interval_s: 600.0,
+            at_burst: true,
+            runs: 8,
+            threads: 1,
+            fluctuations: false,
+            burst_scatter: false,
+        }
+    }
+}
+
 /// A whole launch config, validated.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -171,6 +214,8 @@ pub struct LaunchConfig {
     pub record: RecordParams,
     /// Ground stations and the radio link to them (default: none).
     pub link: crate::link::LinkParams,
+    /// Landing prediction while flying.
+    pub prediction: PredictionParams,
 }
 
 /// Most string elements a config may ask for (the default is 20; the paper's runs use 10).
@@ -342,6 +387,26 @@ impl LaunchConfig {
                 value: elements.to_string(),
                 reason: format!("must be at most {MAX_STRING_ELEMENTS}"),
             });
+        }
+        let pr = &self.prediction;
+        if !(pr.interval_s.is_finite() && pr.interval_s >= 1.0) {
+            return Err(ConfigError::Invalid {
+                key: "prediction.interval_s".into(),
+                value: pr.interval_s.to_string(),
+                reason: "must be a finite number of simulated seconds, at least 1".into(),
+            });
+        }
+        for (key, v, min) in [
+            ("prediction.runs", pr.runs, 2),
+            ("prediction.threads", pr.threads, 1),
+        ] {
+            if v < min || v > 10_000 {
+                return Err(ConfigError::Invalid {
+                    key: key.into(),
+                    value: v.to_string(),
+                    reason: format!("must be within {min}..=10000"),
+                });
+            }
         }
         let f = self.record.flush_interval_s;
         if !(0.05..=1.0).contains(&f) {

@@ -671,6 +671,65 @@ impl Flight {
         self.solver.invalidate_jacobian();
     }
 
+    /// Turns the fluctuation models off from now on (gusts, vertical air motion, the
+    /// balloon's wake), in the wind in use and in the fields still due: an ensemble member
+    /// started from a flight in progress flies the mean wind and its error only.
+    pub fn without_fluctuations(&mut self) {
+        self.sys.wind = std::mem::take(&mut self.sys.wind).without_fluctuations();
+        for (_, w) in &mut self.pending_wind {
+            *w = std::mem::take(w).without_fluctuations();
+        }
+        self.sys.wake = None;
+        self.sys.params.wind.gusts.enabled = false;
+        self.sys.params.wind.vertical.enabled = false;
+        self.sys.params.balloon.wake.enabled = false;
+        self.solver.invalidate_jacobian();
+    }
+
+    /// Draws the fluctuation models still in use (gusts, vertical air motion, the wake) afresh
+    /// from `seed`, with the config's parameters: an ensemble member started from a flight in
+    /// progress must not know the gusts the flight itself will meet. The gust pattern keeps
+    /// its drift, so the member goes on from where the flight was.
+    pub fn reseed_fluctuations(&mut self, seed: u64) -> Result<(), FlightError> {
+        // A stream of its own, apart from the config's seed and the scatter's.
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xf1c7_5eed);
+        let p = &self.sys.params;
+        let mut wind = self.sys.wind.clone();
+        if wind.gusts().is_some() {
+            let drift = wind.gusts().map(crate::physics::gust::Gusts::drift);
+            let mut g = crate::physics::gust::Gusts::sample(&p.wind.gusts, &mut rng)?;
+            if let Some(d) = drift {
+                g.set_drift(d);
+            }
+            wind = wind.with_gusts(g);
+        }
+        if wind.vertical().is_some() {
+            let v = crate::physics::vertical::VerticalAirMotion::sample(&p.wind.vertical, &mut rng)
+                .map_err(WindError::from)?;
+            wind = wind.with_vertical(v);
+        }
+        self.sys.wind = wind;
+        if self.sys.wake.is_some() {
+            let balloon = self.sys.balloon;
+            let atmosphere = &p.atmosphere;
+            let fixed = match p.balloon.model {
+                BallModel::Fixed { diameter_m, .. } => diameter_m,
+                BallModel::Gas(_) => 1.0,
+            };
+            let diameter = |z: f64| match &balloon {
+                Some(b) => b.diameter_m(&atmosphere.air(z)),
+                None => fixed,
+            };
+            self.sys.wake = Some(crate::physics::wake::Wake::sample(
+                &p.balloon.wake,
+                diameter,
+                &mut rng,
+            )?);
+        }
+        self.solver.invalidate_jacobian();
+        Ok(())
+    }
+
     /// Puts the fields due by `t` in use (the last of them wins).
     fn apply_due_winds(&mut self, t: f64) {
         let due = self.pending_wind.partition_point(|(tw, _)| *tw <= t + 1e-9);

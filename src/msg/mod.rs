@@ -10,8 +10,8 @@ pub mod standard;
 
 pub use cdr::CdrError;
 pub use radiosonde::{
-    FlightEvent, FlightState, FrameFlag, FrameTruth, Rs41Frame, StationLink, Telemetry, WindField,
-    WindFieldError,
+    FlightEvent, FlightState, FrameFlag, FrameTruth, LandingEllipse, LandingPrediction, Rs41Frame,
+    StationLink, Telemetry, WindField, WindFieldError,
 };
 pub use registry::Registry;
 pub use scene::{tf2_msgs, visualization_msgs};

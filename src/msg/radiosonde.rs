@@ -55,6 +55,41 @@ impl StationLink {
     pub const RECEPTION_LOST: u8 = 4;
 }
 
+/// `radiosonde_msgs/msg/LandingEllipse`: a confidence ellipse of predicted landing points.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LandingEllipse {
+    pub probability: f64,
+    pub semi_major_m: f64,
+    pub semi_minor_m: f64,
+    pub major_axis_bearing_deg: f64,
+    pub half_extent_lat_deg: f64,
+    pub half_extent_lon_deg: f64,
+}
+
+/// `radiosonde_msgs/msg/LandingPrediction`: burst and landing as an ensemble predicts them.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LandingPrediction {
+    pub header: Header,
+    pub start_time_s: f64,
+    pub members: u32,
+    pub landed: u32,
+    pub burst_ahead: bool,
+    pub burst_altitude_mean_m: f64,
+    pub burst_altitude_sd_m: f64,
+    pub burst_time_mean_s: f64,
+    pub landing_time_mean_s: f64,
+    pub landing_time_sd_s: f64,
+    pub landing_latitude_deg: f64,
+    pub landing_longitude_deg: f64,
+    pub landing_east_m: f64,
+    pub landing_north_m: f64,
+    pub landing_sd_east_m: f64,
+    pub landing_sd_north_m: f64,
+    pub landing_correlation: f64,
+    pub ellipse_50: LandingEllipse,
+    pub ellipse_95: LandingEllipse,
+}
+
 /// `radiosonde_msgs/msg/Rs41Frame`: the downlink frame bytes.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Rs41Frame {
@@ -321,6 +356,8 @@ ros_message!(WindField, "radiosonde_msgs/msg/WindField");
 ros_message!(FrameTruth, "radiosonde_msgs/msg/FrameTruth");
 ros_message!(FrameFlag, "radiosonde_msgs/msg/FrameFlag");
 ros_message!(StationLink, "radiosonde_msgs/msg/StationLink");
+ros_message!(LandingEllipse, "radiosonde_msgs/msg/LandingEllipse");
+ros_message!(LandingPrediction, "radiosonde_msgs/msg/LandingPrediction");
 
 #[cfg(test)]
 mod tests {

@@ -57,6 +57,8 @@ pub const MSG_FILES: &[(&str, &str)] = &[
     msg_file!("radiosonde_msgs", "WindField"),
     msg_file!("radiosonde_msgs", "FrameTruth"),
     msg_file!("radiosonde_msgs", "FrameFlag"),
+    msg_file!("radiosonde_msgs", "LandingEllipse"),
+    msg_file!("radiosonde_msgs", "LandingPrediction"),
 ];
 
 /// A set of parsed definitions closed under reference.

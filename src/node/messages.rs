@@ -11,7 +11,10 @@ use crate::msg::sensor_msgs::{
     FluidPressure, Imu, NavSatFix, NavSatStatus, RelativeHumidity, Temperature,
 };
 use crate::msg::std_msgs::Header;
-use crate::msg::{FlightEvent, FlightState, FrameTruth, Rs41Frame, StationLink, Telemetry};
+use crate::msg::{
+    FlightEvent, FlightState, FrameTruth, LandingEllipse, LandingPrediction, Rs41Frame,
+    StationLink, Telemetry,
+};
 use crate::twin::{BodySample, Event, FrameSample, StateSample};
 
 /// The frame id of everything expressed in the launch frame (x east, y north, z up).
@@ -328,6 +331,63 @@ pub fn flight_event(event: &Event, stamp: Time) -> FlightEvent {
         peak_acceleration_mps2: peak,
         detail,
     }
+}
+
+/// `prediction`: an ensemble's burst and landing, in the launch frame and WGS84. Figures no
+/// member reached are NaN.
+pub fn landing_prediction(
+    r: &crate::node::prediction::PredictionResult,
+    stamp: Time,
+) -> LandingPrediction {
+    let p = &r.prediction;
+    let (burst_alt, burst_alt_sd) = mean_sd(p.burst_altitude_m);
+    let (burst_t, _) = mean_sd(p.burst_time_s);
+    let (land_t, land_t_sd) = mean_sd(p.landing_time_s);
+    let ellipse = |e: Option<&crate::predict::Ellipse>, probability: f64| match e {
+        Some(e) => LandingEllipse {
+            probability: e.probability,
+            semi_major_m: e.semi_major_m,
+            semi_minor_m: e.semi_minor_m,
+            major_axis_bearing_deg: e.major_axis_bearing_deg,
+            half_extent_lat_deg: e.half_extent_lat_deg,
+            half_extent_lon_deg: e.half_extent_lon_deg,
+        },
+        None => LandingEllipse {
+            probability,
+            semi_major_m: f64::NAN,
+            semi_minor_m: f64::NAN,
+            major_axis_bearing_deg: f64::NAN,
+            half_extent_lat_deg: f64::NAN,
+            half_extent_lon_deg: f64::NAN,
+        },
+    };
+    let l = p.landing.as_ref();
+    let nan_or = |f: fn(&crate::predict::LandingSpread) -> f64| l.map_or(f64::NAN, f);
+    LandingPrediction {
+        header: header(stamp, LAUNCH_FRAME),
+        start_time_s: r.start_time_s,
+        members: p.runs as u32,
+        landed: p.landed as u32,
+        burst_ahead: r.burst_ahead,
+        burst_altitude_mean_m: burst_alt,
+        burst_altitude_sd_m: burst_alt_sd,
+        burst_time_mean_s: burst_t,
+        landing_time_mean_s: land_t,
+        landing_time_sd_s: land_t_sd,
+        landing_latitude_deg: nan_or(|l| l.mean_lat_deg),
+        landing_longitude_deg: nan_or(|l| l.mean_lon_deg),
+        landing_east_m: nan_or(|l| l.mean_east_m),
+        landing_north_m: nan_or(|l| l.mean_north_m),
+        landing_sd_east_m: nan_or(|l| l.sd_east_m),
+        landing_sd_north_m: nan_or(|l| l.sd_north_m),
+        landing_correlation: nan_or(|l| l.correlation),
+        ellipse_50: ellipse(l.map(|l| &l.ellipse_50), 0.5),
+        ellipse_95: ellipse(l.map(|l| &l.ellipse_95), 0.95),
+    }
+}
+
+fn mean_sd(s: Option<crate::predict::Spread>) -> (f64, f64) {
+    s.map_or((f64::NAN, f64::NAN), |s| (s.mean, s.sd))
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@ pub mod lateness;
 pub mod log_limit;
 pub mod messages;
 pub mod pacing;
+pub mod prediction;
 pub mod run;
 pub mod scene;
 pub mod status;

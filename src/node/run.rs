@@ -35,6 +35,7 @@ use tokio_util::sync::CancellationToken;
 
 use super::log_limit::{LogLimiter, suppressed_note};
 use super::pacing::{LagMonitor, Pacer, Speed};
+use super::prediction::{PredictionOffers, PredictionResult, Predictor, PredictorCounts};
 use super::topics::{MessageSink, Topic, emit};
 use crate::config::Loaded;
 use crate::downlink::decoder::Rs41Decoder;
@@ -89,6 +90,11 @@ pub struct NodeSummary {
     pub sim_time_s: f64,
     /// Wall time, s.
     pub wall_time_s: f64,
+    /// Wall time of the flight thread alone, from its first tick to its last, s: the
+    /// flight's own real-time factor is `sim_time_s / flight_wall_time_s` (the node's wall
+    /// time also holds the start of the transports and, at the end, a prediction being
+    /// finished).
+    pub flight_wall_time_s: f64,
     /// Telemetry frames published.
     pub frames: u64,
     /// Wind fields applied.
@@ -112,6 +118,8 @@ pub struct NodeSummary {
     pub lateness_p50_s: Option<f64>,
     /// 99th percentile of the same, s.
     pub lateness_p99_s: Option<f64>,
+    /// What became of the landing predictions, if `prediction.enabled`.
+    pub predictions: Option<PredictorCounts>,
 }
 
 /// What the flight thread hands to the publisher.
@@ -146,6 +154,8 @@ struct FlightEnd {
     /// Simulation time the flight reached: its last tick (the solver's slab may end past
     /// it; outputs stop at the tick), or burst.
     sim_time_s: f64,
+    /// Wall time from the first tick to the end, s.
+    wall_s: f64,
     reason: String,
     failure: Option<String>,
 }
@@ -294,6 +304,7 @@ pub async fn run_on(
     }
     let launch_ns = twin.setup().launch_utc_ns;
     let counters = Arc::new(Counters::default());
+    let (predictor, offers, mut predictions) = start_predictor(&loaded)?;
     let (out_tx, mut out_rx) = mpsc::channel::<(Option<Instant>, Vec<Item>)>(OUTPUT_QUEUE_DEPTH);
     let flight_thread = {
         let shutdown = shutdown.clone();
@@ -305,7 +316,14 @@ pub async fn run_on(
             .spawn(move || {
                 let flown = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     fly(
-                        &mut twin, &options, rate, wind_rx, &out_tx, &shutdown, &counters,
+                        &mut twin,
+                        &options,
+                        rate,
+                        wind_rx,
+                        &out_tx,
+                        &shutdown,
+                        &counters,
+                        offers.as_ref(),
                     )
                 }));
                 let end = flown.unwrap_or_else(|panic| {
@@ -325,6 +343,7 @@ pub async fn run_on(
                     ));
                     FlightEnd {
                         sim_time_s: t,
+                        wall_s: f64::NAN,
                         failure: Some(reason.clone()),
                         reason,
                     }
@@ -365,7 +384,17 @@ pub async fn run_on(
     let mut drops = DropReport::default();
     let mut status = super::status::Status::default();
     let mut reporter = super::status::StatusReporter::new(&identity.namespace, started);
-    while let Some((deadline, batch)) = out_rx.recv().await {
+    loop {
+        let (deadline, batch) = tokio::select! {
+            next = out_rx.recv() => match next {
+                Some(next) => next,
+                None => break,
+            },
+            Some(r) = next_prediction(&mut predictions) => {
+                publish_prediction(&mut sink, &r, launch_ns, &counters);
+                continue;
+            }
+        };
         let had_frame = batch
             .iter()
             .any(|i| matches!(i, Item::Output(Output::Frame(_))));
@@ -441,6 +470,32 @@ pub async fn run_on(
         }
         drops.check(&mut sink, &counters, launch_ns, false);
     }
+    // The flight has stopped: the ensemble being flown is finished and published (on a
+    // signal, stopped), then the predictor ends and closes its channel.
+    let prediction_counts = match predictor {
+        Some(p) => {
+            let mut aborted = shutdown.is_cancelled();
+            if aborted {
+                p.abort();
+            } else {
+                p.close();
+            }
+            while predictions.is_some() {
+                tokio::select! {
+                    // None: the channel has closed, and the loop ends.
+                    r = next_prediction(&mut predictions) => if let Some(r) = r {
+                        publish_prediction(&mut sink, &r, launch_ns, &counters);
+                    },
+                    _ = shutdown.cancelled(), if !aborted => {
+                        aborted = true;
+                        p.abort();
+                    }
+                }
+            }
+            Some(tokio::task::block_in_place(|| p.join()))
+        }
+        None => None,
+    };
     drops.check(&mut sink, &counters, launch_ns, true);
     reporter.finish();
     for (name, t) in station_names.iter().zip(&tallies) {
@@ -475,6 +530,7 @@ pub async fn run_on(
         Ok((_, end)) => end,
         Err(_) => FlightEnd {
             sim_time_s: f64::from_bits(counters.sim_time_bits.load(Ordering::Relaxed)),
+            wall_s: f64::NAN,
             reason: "the flight thread panicked".into(),
             failure: Some("the flight thread panicked".into()),
         },
@@ -484,6 +540,7 @@ pub async fn run_on(
         failure: end.failure,
         sim_time_s: end.sim_time_s,
         wall_time_s: started.elapsed().as_secs_f64(),
+        flight_wall_time_s: end.wall_s,
         frames,
         winds_applied: counters.winds_applied.load(Ordering::Relaxed),
         winds_rejected: counters.winds_rejected.load(Ordering::Relaxed),
@@ -495,7 +552,104 @@ pub async fn run_on(
         max_lag_s: counters.max_lag_us.load(Ordering::Relaxed) as f64 * 1e-6,
         lateness_p50_s: lateness.quantile(0.5),
         lateness_p99_s: lateness.quantile(0.99),
+        predictions: prediction_counts,
     })
+}
+
+/// The predictor, if `prediction.enabled`: its thread, the flight's end for offers, and the
+/// publisher's end of its results.
+#[allow(clippy::type_complexity)]
+fn start_predictor(
+    loaded: &Loaded,
+) -> anyhow::Result<(
+    Option<Predictor>,
+    Option<PredictionOffers>,
+    Option<mpsc::Receiver<PredictionResult>>,
+)> {
+    let c = &loaded.config;
+    if !c.prediction.enabled {
+        return Ok((None, None, None));
+    }
+    let (tx, rx) = mpsc::channel(super::prediction::RESULT_QUEUE_DEPTH);
+    let site = crate::downlink::gps::Geodetic {
+        lat_deg: c.launch.latitude_deg,
+        lon_deg: c.launch.longitude_deg,
+        alt_m: c.launch.altitude_m,
+    };
+    let (p, offers) = Predictor::start(&c.prediction, c.seed, site, c.flight.scatter, tx)
+        .map_err(|e| anyhow::anyhow!("cannot start the predictor thread: {e}"))?;
+    tracing::info!(
+        "prediction: {} members every {} s of flight{}, {} thread(s) at the lowest priority",
+        c.prediction.runs,
+        c.prediction.interval_s,
+        if c.prediction.at_burst {
+            " and at burst"
+        } else {
+            ""
+        },
+        c.prediction.threads
+    );
+    Ok((Some(p), Some(offers), Some(rx)))
+}
+
+/// The next prediction, or never (no predictor, or it has closed its channel: then none is
+/// waited for again).
+async fn next_prediction(
+    rx: &mut Option<mpsc::Receiver<PredictionResult>>,
+) -> Option<PredictionResult> {
+    match rx {
+        Some(r) => {
+            let next = r.recv().await;
+            if next.is_none() {
+                *rx = None;
+            }
+            next
+        }
+        None => std::future::pending().await,
+    }
+}
+
+/// Publishes and records a prediction: stamped with the time it predicts from, logged at the
+/// simulated time it became available.
+fn publish_prediction(
+    sink: &mut Publisher<'_>,
+    r: &PredictionResult,
+    launch_ns: i64,
+    counters: &Counters,
+) {
+    let now_s = f64::from_bits(counters.sim_time_bits.load(Ordering::Relaxed)).max(r.start_time_s);
+    let stamp = crate::node::messages::stamp(launch_ns, r.start_time_s);
+    let message = crate::node::messages::landing_prediction(r, stamp);
+    let burst = match &r.prediction.burst_altitude_m {
+        Some(b) if r.burst_ahead => format!(", burst {:.0} ± {:.0} m", b.mean, b.sd),
+        _ => String::new(),
+    };
+    match &r.prediction.landing {
+        Some(l) => tracing::info!(
+            "prediction from t = {:.1} s ({} members, {:.1} s): landing {:.5}°, {:.5}° ({:.1} km east, {:.1} km north), 95 % ellipse {:.1} × {:.1} km{burst}",
+            r.start_time_s,
+            r.prediction.runs,
+            r.wall_s,
+            l.mean_lat_deg,
+            l.mean_lon_deg,
+            l.mean_east_m / 1000.0,
+            l.mean_north_m / 1000.0,
+            l.ellipse_95.semi_major_m / 1000.0,
+            l.ellipse_95.semi_minor_m / 1000.0,
+        ),
+        None => tracing::info!(
+            "prediction from t = {:.1} s ({} members, {:.1} s): {} landed{burst}",
+            r.start_time_s,
+            r.prediction.runs,
+            r.wall_s,
+            r.prediction.landed
+        ),
+    }
+    sink.put(
+        Topic::Prediction,
+        crate::node::messages::sim_utc_ns(launch_ns, now_s),
+        &message,
+    );
 }
 
 /// Puts a frame on the SpyServer's air: the clean on-air bytes (the band's noise makes the
@@ -537,6 +691,10 @@ fn advertise_all(t: &mut Transports) -> anyhow::Result<()> {
     t.advertise::<TFMessage>(Topic::Tf.name(), Topic::Tf.qos())?;
     t.advertise::<TFMessage>(Topic::TfStatic.name(), Topic::TfStatic.qos())?;
     t.advertise::<MarkerArray>(Topic::Markers.name(), Topic::Markers.qos())?;
+    t.advertise::<crate::msg::LandingPrediction>(
+        Topic::Prediction.name(),
+        Topic::Prediction.qos(),
+    )?;
     Ok(())
 }
 
@@ -625,6 +783,8 @@ impl MessageSink for Publisher<'_> {
 
 /// The flight thread's loop. Returns why it stopped; whatever stopped it, the final state
 /// (unless the twin failed) and a shutdown event saying why are sent before it returns.
+/// `offers`: where copies of the flight go to predict from, every interval and at burst.
+#[allow(clippy::too_many_arguments)]
 fn fly(
     twin: &mut Twin,
     options: &RunOptions,
@@ -633,8 +793,11 @@ fn fly(
     out: &mpsc::Sender<(Option<Instant>, Vec<Item>)>,
     shutdown: &CancellationToken,
     counters: &Counters,
+    offers: Option<&PredictionOffers>,
 ) -> FlightEnd {
+    let mut prediction_due_s = offers.map_or(f64::INFINITY, PredictionOffers::first_due_s);
     let tick = 1.0 / state_rate_hz;
+    let flight_started = Instant::now();
     let pacer = Pacer::new(options.speed, Instant::now(), twin.time_s());
     let mut lag = LagMonitor::new(Duration::from_secs(1), Duration::from_secs(10));
     let mut wind_log = WindLog::default();
@@ -659,6 +822,25 @@ fn fly(
         let t_next = (k as f64 * tick).min(horizon);
         let mut outputs = Vec::new();
         let stepped = twin.advance_to(t_next, &mut outputs);
+        if let (Some(o), true) = (offers, stepped.is_ok() && twin.flight().landing().is_none()) {
+            let burst = outputs.iter().any(|x| {
+                matches!(
+                    x,
+                    Output::Event {
+                        event: Event::Burst { .. },
+                        ..
+                    }
+                )
+            });
+            if burst && o.at_burst() {
+                o.offer(twin.flight(), true);
+            } else if t_next >= prediction_due_s {
+                o.offer(twin.flight(), false);
+            }
+            while prediction_due_s <= t_next {
+                prediction_due_s += o.interval_s();
+            }
+        }
         batch.extend(outputs.into_iter().map(Item::Output));
         if let Err(e) = stepped {
             // What was computed before the failure still goes out.
@@ -755,6 +937,7 @@ fn fly(
     tracing::info!("flight stopped at t = {t:.1} s: {reason}");
     FlightEnd {
         sim_time_s: t,
+        wall_s: flight_started.elapsed().as_secs_f64(),
         reason,
         failure: outcome.err(),
     }

@@ -7,7 +7,9 @@ use crate::msg::rosgraph_msgs::Clock;
 use crate::msg::sensor_msgs::{FluidPressure, Imu, NavSatFix, RelativeHumidity, Temperature};
 use crate::msg::tf2_msgs::TFMessage;
 use crate::msg::visualization_msgs::MarkerArray;
-use crate::msg::{FlightEvent, FlightState, FrameTruth, Rs41Frame, Telemetry, WindField};
+use crate::msg::{
+    FlightEvent, FlightState, FrameTruth, LandingPrediction, Rs41Frame, Telemetry, WindField,
+};
 use crate::node::messages as m;
 use crate::node::scene;
 use crate::record::ChannelSpec;
@@ -52,11 +54,14 @@ pub enum Topic {
     /// `frame_truth`: per frame, the radio's true acceleration peak, limit flag and time above
     /// the limit for both quantities (ground truth for scoring flaggers; never in the downlink).
     FrameTruth,
+    /// `prediction`: where the sonde will burst and land, from an ensemble started at the
+    /// flight's state every `prediction.interval_s` and at burst ([`crate::node::prediction`]).
+    Prediction,
 }
 
 impl Topic {
     /// All topics, in a fixed order (the recording's channel order).
-    pub const ALL: [Topic; 16] = [
+    pub const ALL: [Topic; 17] = [
         Topic::Telemetry,
         Topic::Fix,
         Topic::Imu,
@@ -73,6 +78,7 @@ impl Topic {
         Topic::TfStatic,
         Topic::Markers,
         Topic::FrameTruth,
+        Topic::Prediction,
     ];
 
     /// The name as declared (relative unless it starts with `/`).
@@ -94,6 +100,7 @@ impl Topic {
             Topic::WindField => "wind_field",
             Topic::WindFieldRejected => "wind_field/rejected",
             Topic::FrameTruth => "frame_truth",
+            Topic::Prediction => "prediction",
         }
     }
 
@@ -105,7 +112,8 @@ impl Topic {
             | Topic::Events
             | Topic::WindField
             | Topic::WindFieldRejected
-            | Topic::FrameTruth => QosKind::Reliable,
+            | Topic::FrameTruth
+            | Topic::Prediction => QosKind::Reliable,
             Topic::Clock => QosKind::Clock,
             Topic::TfStatic => QosKind::Latched,
             Topic::Tf | Topic::Markers => QosKind::Reliable,
@@ -130,6 +138,7 @@ impl Topic {
             Topic::Markers => MarkerArray::TYPE_NAME,
             Topic::WindField | Topic::WindFieldRejected => WindField::TYPE_NAME,
             Topic::FrameTruth => FrameTruth::TYPE_NAME,
+            Topic::Prediction => LandingPrediction::TYPE_NAME,
         }
     }
 

@@ -487,6 +487,14 @@ impl Wind {
         self
     }
 
+    /// The same wind without its fluctuations (gusts and vertical air motion): the mean
+    /// profile and its error only, what an ensemble member flies by default.
+    pub fn without_fluctuations(mut self) -> Self {
+        self.gusts = None;
+        self.vertical = None;
+        self
+    }
+
     /// The mean profile's error, if any.
     pub fn mean_error(&self) -> Option<&MeanWindError> {
         self.error.as_deref()

@@ -109,8 +109,13 @@ pub fn member_params(params: &FlightParams, opts: &EnsembleOptions) -> FlightPar
     p
 }
 
-/// Flies one member to its landing (or `max_time_s`), keeping its track.
-fn fly(mut f: Flight, opts: &EnsembleOptions) -> Result<Member, FlightError> {
+/// Flies one member to its landing (or `max_time_s`), keeping its track; none if `stop` was
+/// raised first.
+fn fly(
+    mut f: Flight,
+    opts: &EnsembleOptions,
+    stop: &AtomicBool,
+) -> Result<Option<Member>, FlightError> {
     let mut burst = None;
     let mut landing = None;
     let mut track = Vec::new();
@@ -120,6 +125,9 @@ fn fly(mut f: Flight, opts: &EnsembleOptions) -> Result<Member, FlightError> {
         [q[0], q[1], q[2]]
     };
     while landing.is_none() && f.time_s() < opts.max_time_s {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
         while f.time_s() >= next_track {
             track.push(sample(&f));
             next_track += opts.track_interval_s;
@@ -135,12 +143,12 @@ fn fly(mut f: Flight, opts: &EnsembleOptions) -> Result<Member, FlightError> {
         }
     }
     track.push(sample(&f));
-    Ok(Member {
+    Ok(Some(Member {
         seed: f.seed(),
         burst,
         landing,
         track,
-    })
+    }))
 }
 
 /// Flies the ensemble: from launch (`start` none: each member built from `params` with
@@ -153,6 +161,21 @@ pub fn run_ensemble(
     opts: &EnsembleOptions,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<Member>, PredictError> {
+    let never = AtomicBool::new(false);
+    run_ensemble_until(params, base_seed, start, opts, progress, &never)
+        .map(|m| m.expect("never stopped"))
+}
+
+/// As [`run_ensemble`], giving up as soon as `stop` is raised (checked at every slab of every
+/// member): then none.
+pub fn run_ensemble_until(
+    params: &FlightParams,
+    base_seed: u64,
+    start: Option<&Flight>,
+    opts: &EnsembleOptions,
+    progress: &(dyn Fn(usize) + Sync),
+    stop: &AtomicBool,
+) -> Result<Option<Vec<Member>>, PredictError> {
     if opts.runs < 2 {
         return Err(PredictError::TooFewRuns(opts.runs));
     }
@@ -176,10 +199,17 @@ pub fn run_ensemble(
                         Some(f) => {
                             let mut f = f.clone();
                             f.rescatter(&opts.scatter, opts.burst_scatter, seed);
-                            Ok(f)
+                            // Its own gusts ahead, not the flight's.
+                            f.reseed_fluctuations(seed).map(|()| f)
                         }
                     };
-                    let r = flight.and_then(|f| fly(f, opts)).map_err(|source| {
+                    let r = flight.and_then(|f| fly(f, opts, stop));
+                    let r = match r {
+                        Ok(None) => break,
+                        Ok(Some(m)) => Ok(m),
+                        Err(e) => Err(e),
+                    };
+                    let r = r.map_err(|source| {
                         failed.store(true, Ordering::Relaxed);
                         PredictError::Member {
                             index: i,
@@ -193,6 +223,9 @@ pub fn run_ensemble(
             });
         }
     });
+    if stop.load(Ordering::Relaxed) {
+        return Ok(None);
+    }
     let mut out = Vec::with_capacity(opts.runs);
     for r in results.into_inner().unwrap() {
         match r {
@@ -201,7 +234,7 @@ pub fn run_ensemble(
             None => continue,
         }
     }
-    Ok(out)
+    Ok(Some(out))
 }
 
 /// Mean, standard deviation and range of a sample.
@@ -440,6 +473,36 @@ mod tests {
         let (se, sn) = (l.sd_east_m * k95, l.sd_north_m * k95);
         assert!((lat / sn - 1.0).abs() < 0.01 && (lon / se - 1.0).abs() < 0.01);
         assert_eq!(p.burst_altitude_m.unwrap().mean, 33_000.0);
+    }
+
+    #[test]
+    fn a_member_from_a_flight_in_progress_meets_gusts_of_its_own() {
+        let mut params = FlightParams::default();
+        params.wind.gusts.enabled = true;
+        let mut f = Flight::new(params, 3).unwrap();
+        while f.time_s() < 5.0 {
+            f.step().unwrap();
+        }
+        let fly = |mut m: Flight| {
+            while m.time_s() < 40.0 {
+                m.step().unwrap();
+            }
+            m.solver().positions()[..3].to_vec()
+        };
+        let reseeded = |seed| {
+            let mut m = f.clone();
+            m.reseed_fluctuations(seed).unwrap();
+            fly(m)
+        };
+        let (same, a, a_again, b) = (fly(f.clone()), reseeded(11), reseeded(11), reseeded(12));
+        assert_eq!(a, a_again, "a member's gusts follow from its seed");
+        for other in [&same, &b] {
+            let d: f64 = (0..3)
+                .map(|k| (a[k] - other[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(d > 0.05, "{a:?} vs {other:?}: {d} m");
+        }
     }
 
     #[test]

@@ -72,8 +72,8 @@ fn predict_reports_burst_and_landing_ellipses_the_same_on_one_thread_or_two() {
     assert!(get(p, "burst_altitude_m.sd") > 0.0);
     let e50 = get(p, "landing.ellipse_50.semi_major_m");
     let e95 = get(p, "landing.ellipse_95.semi_major_m");
-    // √(−2 ln 0.05) / √(−2 ln 0.5) = 2.08.
-    assert!((e95 / e50 - 2.0798).abs() < 1e-3, "{e50} {e95}");
+    // Prediction ellipses of 6 points: k = (7·5/6)·((1 − p)^(−1/2) − 1), 20.25 and 2.416.
+    assert!((e95 / e50 - 2.8953).abs() < 1e-3, "{e50} {e95}");
     assert!(get(p, "landing.ellipse_95.half_extent_lon_deg") > 0.0);
     // The default wind blows from the west: the cloud lands east of the launch point.
     assert!(get(p, "landing.mean_east_m") > 1000.0, "{p}");
@@ -82,7 +82,7 @@ fn predict_reports_burst_and_landing_ellipses_the_same_on_one_thread_or_two() {
 #[test]
 fn predict_refuses_nonsense_with_a_reason() {
     let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
-        .args(["predict", &config(), "--runs", "1"])
+        .args(["predict", &config(), "--runs", "2"])
         .output()
         .unwrap();
     assert!(!out.status.success());
@@ -277,11 +277,14 @@ fn the_node_predicts_while_flying_and_its_prediction_at_burst_holds_the_real_lan
         .find(|l| l.starts_with("predictions: "))
         .unwrap_or_else(|| panic!("no prediction summary\n{log}"));
     println!("{counts}");
-    let published: usize = counts["predictions: ".len()..]
-        .split(' ')
-        .next()
-        .and_then(|n| n.parse().ok())
-        .unwrap();
+    // "P published, S superseded …, B preempted …, U unfinished …, F failed": every offer is
+    // one of these.
+    let tally: Vec<usize> = counts["predictions: ".len()..]
+        .split(", ")
+        .map(|part| part.split(' ').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(tally.len(), 5, "{counts}");
+    let published = tally[0];
 
     let predictions: Vec<LandingPrediction> = recorded(&rec, "/radiosonde/prediction");
     assert_eq!(predictions.len(), published, "{log}");
@@ -295,13 +298,22 @@ fn the_node_predicts_while_flying_and_its_prediction_at_burst_holds_the_real_lan
     let landing = [last.x, last.y];
     let launch_s = time_of(FlightEvent::LAUNCH);
     let burst_s = time_of(FlightEvent::BURST) - launch_s;
-    // The interval's first prediction, made during the ascent, predicts the burst too.
-    let first = &predictions[0];
-    assert!((first.start_time_s - 400.0).abs() < 0.2, "{first:?}");
-    assert!(
-        first.burst_ahead && first.burst_altitude_mean_m > 3000.0,
-        "{first:?}"
+    let landing_s = time_of(FlightEvent::LANDED) - launch_s;
+    // An offer every 400 s of the flight before landing, and one right after burst.
+    let offers = (landing_s / 400.0).floor() as usize + 1;
+    assert_eq!(
+        tally.iter().sum::<usize>(),
+        offers,
+        "{counts}, landed at {landing_s} s"
     );
+    // A prediction made during the ascent predicts the burst too. Whether one is finished
+    // before the burst's request stops it depends on the machine's speed (the unit tests of
+    // the predictor show one that is); if one is, it started on an interval's tick.
+    for p in predictions.iter().filter(|p| p.burst_ahead) {
+        let ticks = p.start_time_s / 400.0;
+        assert!((ticks - ticks.round()).abs() * 400.0 < 0.2, "{p:?}");
+        assert!(p.burst_altitude_mean_m > 3000.0, "{p:?}");
+    }
     // The one made right after burst (within a tick of the state rate).
     let at_burst = predictions
         .iter()
@@ -316,7 +328,7 @@ fn the_node_predicts_while_flying_and_its_prediction_at_burst_holds_the_real_lan
     assert_eq!((at_burst.members, at_burst.landed), (8, 8));
     assert!(at_burst.burst_altitude_mean_m.is_nan());
     // The squared Mahalanobis distance of the real landing from the members' mean, against
-    // the 95 % ellipse's k = −2 ln 0.05.
+    // the 95 % prediction ellipse's k for the members that landed.
     let (se, sn, r) = (
         at_burst.landing_sd_east_m,
         at_burst.landing_sd_north_m,
@@ -327,7 +339,7 @@ fn the_node_predicts_while_flying_and_its_prediction_at_burst_holds_the_real_lan
         landing[1] - at_burst.landing_north_m,
     );
     let m2 = ((x / se).powi(2) - 2.0 * r * (x / se) * (y / sn) + (y / sn).powi(2)) / (1.0 - r * r);
-    let k95 = -2.0 * 0.05f64.ln();
+    let k95 = sondetwin::predict::prediction_ellipse_k(0.95, at_burst.landed as usize);
     println!(
         "real landing {:.0} m east, {:.0} m north of the predicted mean: Mahalanobis² {m2:.2} (95 % ellipse: {k95:.2}, semi-axes {:.0} × {:.0} m)",
         x, y, at_burst.ellipse_95.semi_major_m, at_burst.ellipse_95.semi_minor_m

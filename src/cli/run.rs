@@ -236,8 +236,8 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
     );
     if let Some(p) = &summary.predictions {
         eprintln!(
-            "predictions: {} published, {} superseded by a newer one before they started, {} unfinished at shutdown, {} failed",
-            p.published, p.superseded, p.unfinished, p.failed
+            "predictions: {} published, {} superseded by a newer one before they started, {} preempted by the burst's, {} unfinished at shutdown, {} failed",
+            p.published, p.superseded, p.preempted, p.unfinished, p.failed
         );
     }
     if let Some(failure) = &summary.failure {

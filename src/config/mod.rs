@@ -162,7 +162,7 @@ pub struct PredictionParams {
     /// Also predict from the state right after burst (default: `true`); that one is never
     /// replaced by a later one.
     pub at_burst: bool,
-    /// Members of each ensemble (default: `8`, at least 2).
+    /// Members of each ensemble (default: `8`, at least 3).
     pub runs: usize,
     /// Worker threads of the ensembles, run at the lowest scheduling priority so the flight
     /// keeps its core (default: `1`).
@@ -397,7 +397,7 @@ impl LaunchConfig {
             });
         }
         for (key, v, min) in [
-            ("prediction.runs", pr.runs, 2),
+            ("prediction.runs", pr.runs, 3),
             ("prediction.threads", pr.threads, 1),
         ] {
             if v < min || v > 10_000 {

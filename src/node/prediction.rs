@@ -5,17 +5,19 @@
 //! - The flight thread *offers* a copy of its flight every `prediction.interval_s` of
 //!   simulated time and right after burst; offering never waits. One request waits at most:
 //!   an offer made while another waits replaces it (counted as superseded), except that the
-//!   request made at burst is never replaced by a later interval's. The flight is therefore
-//!   never slowed by the prediction, however slow the ensemble.
+//!   request made at burst is never replaced by a later interval's. The burst's request also
+//!   stops an interval's ensemble being flown (counted as preempted): after burst, what
+//!   the chase needs is the descent from the state at burst, at once. The flight is
+//!   therefore never slowed by the prediction, however slow the ensemble.
 //! - The predictor and the ensemble's workers run at the lowest scheduling priority (nice 19),
 //!   so on a machine with few cores the flight and the publisher keep theirs.
 //! - A prediction is deterministic in its start state: member i of every ensemble flies seed
 //!   `seed + 1 + i` ([`crate::predict::member_seed`]); only *when* it is published depends on
 //!   the machine.
 //! - Shutdown: [`Predictor::close`] after the flight thread has stopped. At the end of the
-//!   flight (landing, duration) the ensemble being computed is finished and published, and a
-//!   request still waiting is dropped; on a signal [`Predictor::abort`] stops the ensemble at
-//!   its next slab.
+//!   flight (landing, duration) the ensemble being computed is finished and published, and so
+//!   is the burst's if it is still waiting; an interval's request still waiting is dropped.
+//!   On a signal [`Predictor::abort`] stops the ensemble at its next slab and drops the rest.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
@@ -50,8 +52,11 @@ pub struct PredictionResult {
 pub struct PredictorCounts {
     /// Ensembles flown and handed on.
     pub published: u64,
-    /// Requests replaced by a newer one before they started.
+    /// Requests replaced by a newer one before they started, or refused while the burst's
+    /// request waited.
     pub superseded: u64,
+    /// Interval ensembles stopped, unfinished, for the burst's request.
+    pub preempted: u64,
     /// Requests dropped or ensembles stopped at shutdown.
     pub unfinished: u64,
     /// Ensembles that failed (a member's flight failed; logged).
@@ -66,7 +71,10 @@ struct Request {
 #[derive(Default)]
 struct SlotState {
     pending: Option<Request>,
+    /// Whether the ensemble being flown, if any, is the burst's.
+    running: Option<bool>,
     closed: bool,
+    aborted: bool,
     counts: PredictorCounts,
 }
 
@@ -114,6 +122,9 @@ impl PredictionOffers {
                 return;
             }
             s.counts.superseded += 1;
+        }
+        if at_burst && s.running == Some(false) {
+            self.shared.stop.store(true, Ordering::Relaxed);
         }
         s.pending = Some(Request {
             flight: Box::new(flight.clone()),
@@ -168,21 +179,30 @@ impl Predictor {
         Ok((Self { shared, thread }, offers))
     }
 
-    /// No more offers: the ensemble being flown is finished and handed on, a waiting request
-    /// is dropped. The thread ends after that; the results channel closes with it.
+    /// No more offers: the ensemble being flown is finished and handed on, and so is the
+    /// burst's request if it waits; an interval's waiting request is dropped. The thread ends
+    /// after that; the results channel closes with it.
     pub fn close(&self) {
         let mut s = self.shared.state.lock().expect("predictor lock");
         s.closed = true;
-        if s.pending.take().is_some() {
+        if s.pending.as_ref().is_some_and(|p| !p.at_burst) {
+            s.pending = None;
             s.counts.unfinished += 1;
         }
         self.shared.ready.notify_one();
     }
 
-    /// As [`Predictor::close`], and the ensemble being flown stops at its next slab.
+    /// No more offers, and nothing more flown: the ensemble being flown stops at its next
+    /// slab, a waiting request is dropped.
     pub fn abort(&self) {
+        let mut s = self.shared.state.lock().expect("predictor lock");
+        s.closed = true;
+        s.aborted = true;
         self.shared.stop.store(true, Ordering::Relaxed);
-        self.close();
+        if s.pending.take().is_some() {
+            s.counts.unfinished += 1;
+        }
+        self.shared.ready.notify_one();
     }
 
     /// Waits for the thread and returns the counts.
@@ -219,6 +239,11 @@ fn work(
             let mut s = shared.state.lock().expect("predictor lock");
             loop {
                 if let Some(r) = s.pending.take() {
+                    // Under the lock, so a burst's offer made from now on stops this one.
+                    s.running = Some(r.at_burst);
+                    if !s.aborted {
+                        shared.stop.store(false, Ordering::Relaxed);
+                    }
                     break r;
                 }
                 if s.closed {
@@ -243,6 +268,7 @@ fn work(
             &shared.stop,
         );
         let mut s = shared.state.lock().expect("predictor lock");
+        s.running = None;
         match flown {
             Ok(Some(members)) => {
                 s.counts.published += 1;
@@ -257,11 +283,122 @@ fn work(
                     return;
                 }
             }
-            Ok(None) => s.counts.unfinished += 1,
+            // Only a signal's abort and a burst's offer stop an ensemble.
+            Ok(None) if s.aborted => s.counts.unfinished += 1,
+            Ok(None) => s.counts.preempted += 1,
             Err(e) => {
                 s.counts.failed += 1;
                 tracing::warn!("prediction from t = {start_time_s:.1} s failed: {e}");
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+    use std::time::Duration;
+
+    use super::*;
+
+    /// The test suite's short flight: burst near 5 km, at Δt = 0.5 s.
+    const SHORT: [&str; 4] = [
+        "flight.balloon.model.gas.burst_diameter_m=1.7",
+        "flight.balloon.model.gas.film.model=none",
+        "flight.solver.dt_s=0.5",
+        "seed=7",
+    ];
+
+    /// Three members on one thread, from the short flight 60 s after launch.
+    fn start() -> (
+        Predictor,
+        PredictionOffers,
+        mpsc::Receiver<PredictionResult>,
+        Flight,
+    ) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");
+        let sets: Vec<String> = SHORT.iter().map(|s| s.to_string()).collect();
+        let c = crate::config::load(&path, &sets).unwrap().config;
+        let mut f = Flight::new(c.flight.clone(), c.seed).unwrap();
+        while f.time_s() < 60.0 {
+            f.step().unwrap();
+        }
+        let params = PredictionParams {
+            runs: 3,
+            threads: 1,
+            ..c.prediction.clone()
+        };
+        let site = Geodetic {
+            lat_deg: c.launch.latitude_deg,
+            lon_deg: c.launch.longitude_deg,
+            alt_m: c.launch.altitude_m,
+        };
+        let (tx, rx) = mpsc::channel(RESULT_QUEUE_DEPTH);
+        let (p, offers) = Predictor::start(&params, c.seed, site, c.flight.scatter, tx).unwrap();
+        (p, offers, rx, f)
+    }
+
+    /// Waits until an ensemble is being flown (the first offer has been taken).
+    fn wait_running(p: &Predictor) {
+        let t0 = Instant::now();
+        while p.shared.state.lock().unwrap().running.is_none() {
+            assert!(t0.elapsed() < Duration::from_secs(60), "nothing started");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    #[test]
+    fn the_bursts_request_stops_an_interval_ensemble_and_is_flown_even_after_close() {
+        let (p, offers, mut rx, f) = start();
+        offers.offer(&f, false);
+        wait_running(&p);
+        offers.offer(&f, true);
+        // Closed at once: the burst's request is still flown and handed on.
+        p.close();
+        let mut results = Vec::new();
+        while let Some(r) = rx.blocking_recv() {
+            results.push(r);
+        }
+        let counts = p.join();
+        assert_eq!(
+            counts,
+            PredictorCounts {
+                published: 1,
+                preempted: 1,
+                ..PredictorCounts::default()
+            }
+        );
+        let [r] = &results[..] else {
+            panic!("{results:?}")
+        };
+        // From the ascent, the prediction says where it bursts and lands.
+        assert!(
+            r.burst_ahead && (r.start_time_s - 60.0).abs() < 0.5,
+            "{r:?}"
+        );
+        let burst = r.prediction.burst_altitude_m.as_ref().unwrap();
+        assert!(burst.mean > 3000.0, "{burst:?}");
+        assert_eq!((r.prediction.runs, r.prediction.landed), (3, 3));
+        assert!(r.prediction.landing.is_some());
+    }
+
+    #[test]
+    fn abort_stops_the_ensemble_and_drops_what_waits() {
+        let (p, offers, mut rx, f) = start();
+        offers.offer(&f, false);
+        wait_running(&p);
+        // An interval's offer waits without stopping the one being flown.
+        offers.offer(&f, false);
+        p.abort();
+        // Offers after the end are ignored.
+        offers.offer(&f, true);
+        assert!(rx.blocking_recv().is_none());
+        assert_eq!(
+            p.join(),
+            PredictorCounts {
+                unfinished: 2,
+                ..PredictorCounts::default()
+            }
+        );
     }
 }

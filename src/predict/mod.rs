@@ -91,7 +91,7 @@ pub enum PredictError {
         source: FlightError,
     },
     /// Nothing to fly.
-    #[error("--runs must be at least 2 (a spread needs two members), got {0}")]
+    #[error("--runs must be at least 3 (a prediction ellipse needs three members), got {0}")]
     TooFewRuns(usize),
 }
 
@@ -176,7 +176,7 @@ pub fn run_ensemble_until(
     progress: &(dyn Fn(usize) + Sync),
     stop: &AtomicBool,
 ) -> Result<Option<Vec<Member>>, PredictError> {
-    if opts.runs < 2 {
+    if opts.runs < 3 {
         return Err(PredictError::TooFewRuns(opts.runs));
     }
     let member = member_params(params, opts);
@@ -268,9 +268,13 @@ impl Spread {
     }
 }
 
-/// A confidence ellipse of the landing points, from their covariance under a bivariate normal
-/// law: the semi-axes are √(λ·k) with λ the covariance's eigenvalues and k = −2·ln(1 − p),
-/// the χ² quantile of two degrees of freedom.
+/// A prediction ellipse of the landing: the region that holds the sonde's own landing with
+/// probability p, given the members' landing points under a bivariate normal law. The
+/// semi-axes are √(λ·k) with λ the eigenvalues of the members' sample covariance and
+/// k = (n + 1)(n − 1)/n · ((1 − p)^(−2/(n − 2)) − 1) for n points: Hotelling's prediction
+/// region for a new draw, whose F(2, n − 2) quantile has that closed form. It allows for the
+/// mean and covariance being estimated from n members: for n = 8 and p = 0.95, k = 13.5
+/// against the χ² quantile −2·ln(1 − p) = 5.99 it tends to as n grows (6.3 at n = 100).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Ellipse {
     /// Probability p that a landing falls inside.
@@ -304,10 +308,19 @@ pub struct LandingSpread {
     pub sd_north_m: f64,
     /// East–north correlation.
     pub correlation: f64,
+    /// Landing points the statistics are made of (at least 3).
+    pub points: usize,
     /// The 50 % ellipse.
     pub ellipse_50: Ellipse,
     /// The 95 % ellipse.
     pub ellipse_95: Ellipse,
+}
+
+/// The squared-Mahalanobis radius k of the prediction ellipse of probability `p` from `n`
+/// points (see [`Ellipse`]); `n` must be at least 3.
+pub fn prediction_ellipse_k(probability: f64, n: usize) -> f64 {
+    let n = n as f64;
+    (n + 1.0) * (n - 1.0) / n * ((1.0 - probability).powf(-2.0 / (n - 2.0)) - 1.0)
 }
 
 /// What `predict` reports.
@@ -323,7 +336,7 @@ pub struct Prediction {
     pub burst_time_s: Option<Spread>,
     /// Landing times, s.
     pub landing_time_s: Option<Spread>,
-    /// Where they landed (none: fewer than two landed).
+    /// Where they landed (none: fewer than three landed).
     pub landing: Option<LandingSpread>,
 }
 
@@ -344,8 +357,8 @@ fn covariance(points: &[[f64; 2]]) -> ([f64; 2], [f64; 3]) {
 
 /// The `probability` ellipse of covariance `c` (cee, cen, cnn), with metres per degree of
 /// latitude and longitude at the mean point.
-fn ellipse(c: [f64; 3], probability: f64, m_per_deg: [f64; 2]) -> Ellipse {
-    let k = -2.0 * (1.0 - probability).ln();
+fn ellipse(c: [f64; 3], probability: f64, n: usize, m_per_deg: [f64; 2]) -> Ellipse {
+    let k = prediction_ellipse_k(probability, n);
     let (a, b, d) = (c[0], c[1], c[2]);
     let mid = 0.5 * (a + d);
     let rad = (0.25 * (a - d).powi(2) + b * b).sqrt();
@@ -368,7 +381,7 @@ pub fn summarize(members: &[Member], site: Geodetic) -> Prediction {
     let bursts: Vec<(f64, f64)> = members.iter().filter_map(|m| m.burst).collect();
     let landings: Vec<(f64, [f64; 2])> = members.iter().filter_map(|m| m.landing).collect();
     let points: Vec<[f64; 2]> = landings.iter().map(|l| l.1).collect();
-    let landing = (points.len() >= 2).then(|| {
+    let landing = (points.len() >= 3).then(|| {
         let (m, c) = covariance(&points);
         let g = local_to_geodetic(site, [m[0], m[1], 0.0]);
         // Metres per degree at the mean point, from the geodetic conversion itself.
@@ -387,8 +400,9 @@ pub fn summarize(members: &[Member], site: Geodetic) -> Prediction {
             sd_east_m: se,
             sd_north_m: sn,
             correlation: if se * sn > 0.0 { c[1] / (se * sn) } else { 0.0 },
-            ellipse_50: ellipse(c, 0.5, m_per_deg),
-            ellipse_95: ellipse(c, 0.95, m_per_deg),
+            points: points.len(),
+            ellipse_50: ellipse(c, 0.5, points.len(), m_per_deg),
+            ellipse_95: ellipse(c, 0.95, points.len(), m_per_deg),
         }
     });
     Prediction {
@@ -401,9 +415,9 @@ pub fn summarize(members: &[Member], site: Geodetic) -> Prediction {
     }
 }
 
-/// Whether `point` (east, north, m) lies inside the ellipse of probability `p` of the
-/// landing covariance: its squared Mahalanobis distance from the mean is at most
-/// −2·ln(1 − p).
+/// Whether `point` (east, north, m) lies inside the prediction ellipse of probability `p`:
+/// its squared Mahalanobis distance from the members' mean is at most
+/// [`prediction_ellipse_k`].
 pub fn inside_ellipse(spread: &LandingSpread, probability: f64, point: [f64; 2]) -> bool {
     let (se, sn, r) = (spread.sd_east_m, spread.sd_north_m, spread.correlation);
     let (a, b, d) = (se * se, r * se * sn, sn * sn);
@@ -416,7 +430,7 @@ pub fn inside_ellipse(spread: &LandingSpread, probability: f64, point: [f64; 2])
         point[1] - spread.mean_north_m,
     );
     let m2 = (d * x * x - 2.0 * b * x * y + a * y * y) / det;
-    m2 <= -2.0 * (1.0 - probability).ln()
+    m2 <= prediction_ellipse_k(probability, spread.points)
 }
 
 #[cfg(test)]
@@ -456,7 +470,7 @@ mod tests {
         let l = p.landing.unwrap();
         println!("{l:?}");
         assert!((l.ellipse_95.major_axis_bearing_deg - 30.0).abs() < 2.0);
-        let k95 = (-2.0 * 0.05f64.ln()).sqrt();
+        let k95 = prediction_ellipse_k(0.95, members.len()).sqrt();
         assert!((l.ellipse_95.semi_major_m / (3000.0 * k95) - 1.0).abs() < 0.05);
         assert!((l.ellipse_95.semi_minor_m / (1000.0 * k95) - 1.0).abs() < 0.05);
         for (prob, want) in [(0.5, 0.5), (0.95, 0.95)] {
@@ -506,9 +520,36 @@ mod tests {
     }
 
     #[test]
+    fn the_prediction_ellipse_widens_small_ensembles_and_tends_to_chi_square() {
+        // Hotelling's prediction region: (n+1)(n-1)/(n(n-2)) * 2 * F(2, n-2; p), with
+        // F(2, 6; 0.95) = 5.143 from the tables.
+        let n8 = 2.0 * 9.0 * 7.0 / (8.0 * 6.0) * 5.143;
+        assert!((prediction_ellipse_k(0.95, 8) / n8 - 1.0).abs() < 1e-3);
+        let chi2 = -2.0 * 0.05f64.ln();
+        assert!((prediction_ellipse_k(0.95, 100_000) / chi2 - 1.0).abs() < 1e-3);
+        assert!(prediction_ellipse_k(0.95, 100) > chi2);
+        // Its coverage of a new draw, by simulation: 8 normal points, then a ninth.
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
+        let normal = crate::physics::normal;
+        let trials = 20_000;
+        let mut inside = 0;
+        for _ in 0..trials {
+            let members: Vec<Member> = (0..8)
+                .map(|_| member([normal(&mut rng), 0.5 * normal(&mut rng)]))
+                .collect();
+            let l = summarize(&members, site()).landing.unwrap();
+            if inside_ellipse(&l, 0.95, [normal(&mut rng), 0.5 * normal(&mut rng)]) {
+                inside += 1;
+            }
+        }
+        let share = inside as f64 / trials as f64;
+        assert!((share - 0.95).abs() < 0.005, "{share}");
+    }
+
+    #[test]
     fn too_few_runs_are_refused() {
         let opts = EnsembleOptions {
-            runs: 1,
+            runs: 2,
             ..Default::default()
         };
         let e = run_ensemble(&FlightParams::default(), 1, None, &opts, &|_| {}).unwrap_err();

@@ -17,5 +17,5 @@ float64 landing_north_m
 float64 landing_sd_east_m
 float64 landing_sd_north_m
 float64 landing_correlation      # of east and north
-LandingEllipse ellipse_50
-LandingEllipse ellipse_95
+LandingEllipse ellipse_50        # regions holding the sonde's landing with that probability,
+LandingEllipse ellipse_95        # allowing for the few members they are estimated from

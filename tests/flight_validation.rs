@@ -143,6 +143,45 @@ fn case_b_pendulum_period_with_ball_held() {
     assert!((period / 10.935 - 1.0).abs() < 2e-3, "{period}");
 }
 
+/// MoorDyn (the pinned peer) flies the same case B, its input written from these parameters:
+/// both reach the closed-form ascent rate, and their trajectories agree to the models'
+/// differences (string drag lumped from element midpoints or taken at the nodes, bodies with
+/// attitude or points), far inside the 30 m train's swing.
+#[test]
+fn case_b_flies_as_moordyn_flies_it() {
+    use crate::moordyn_peer::{DT_S, fly_moordyn, fly_twin};
+    let Some(py) = crate::interop_peers::python("case_b_flies_as_moordyn_flies_it") else {
+        return;
+    };
+    let p = FlightParams::validation_case_b();
+    let md = fly_moordyn(&py, &p, DT_S, 120.0, 1.0, 1);
+    let (twin, wall_s, _) = fly_twin(&p, 120.0, 1.0);
+    let (w_md, w_twin) = (
+        md.trajectory.mean_ascent_mps(60.0),
+        twin.mean_ascent_mps(60.0),
+    );
+    let (radio, ball) = twin.max_distance_m(&md.trajectory);
+    println!(
+        "MoorDyn {}: ascent {w_md:.5} m/s ({:.3} s); twin {w_twin:.5} m/s ({wall_s:.3} s); trajectories at most {radio:.4} m (radio) and {ball:.4} m (balloon) apart over 120 s",
+        md.version,
+        md.init_s + md.run_s
+    );
+    for w in [w_md, w_twin] {
+        assert!((w / 4.624 - 1.0).abs() < 2e-3, "{w}");
+    }
+    // The radio swings ±3 m about the balloon; both codes put it within centimetres.
+    assert!(radio < 0.05 && ball < 0.05, "{radio} {ball}");
+    // And the swing itself is there in both: released 3 m east, the radio is over a metre
+    // west of the launch point within its first half period (damped by the air).
+    let west = |t: &crate::moordyn_peer::Trajectory| {
+        (t.t_s.iter().zip(&t.radio_m))
+            .filter(|(t, _)| **t <= 8.0)
+            .map(|(_, r)| r[0])
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert!(west(&md.trajectory) < -1.0 && west(&twin) < -1.0);
+}
+
 fn vacuum_payout() -> FlightParams {
     let mut p = FlightParams::validation_case_b();
     p.atmosphere = Atmosphere::Constant {

@@ -22,6 +22,7 @@ mod interop_zenoh;
 mod iq;
 mod launch_configs;
 mod line_break;
+mod moordyn_peer;
 mod msg_schema;
 mod node_run;
 mod node_sockets;

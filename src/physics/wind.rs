@@ -655,12 +655,24 @@ impl Wind {
         self.velocity_and_material_acceleration(position_m, t_s).1
     }
 
+    /// Whether the air is still everywhere and always (no mean wind, error, gusts or vertical
+    /// motion): then nothing of the field needs evaluating.
+    fn is_still(&self) -> bool {
+        matches!(self.mean, MeanWind::Calm)
+            && self.error.is_none()
+            && self.gusts.is_none()
+            && self.vertical.is_none()
+    }
+
     /// [`Wind::velocity`] and [`Wind::material_acceleration`] from one pass over the field.
     pub fn velocity_and_material_acceleration<T: Scalar>(
         &self,
         position_m: [T; 3],
         t_s: f64,
     ) -> ([T; 3], [T; 3]) {
+        if self.is_still() {
+            return ([T::from(0.0); 3], [T::from(0.0); 3]);
+        }
         let x = position_m.map(|p| p.re());
         let plain = TypeId::of::<T>() == TypeId::of::<f64>();
         let j = if plain {

@@ -154,11 +154,13 @@ fn main() {
         "rej"
     );
     let mut best: Option<(f64, f64, usize, f64)> = None;
-    let grid = [0.1, 0.2, 0.25, 0.3, 0.4, 0.5, 1.0].into_iter().flat_map(|dt| {
-        [1e-10, 1e-8, 1e-6, 1e-5]
-            .into_iter()
-            .flat_map(move |atol| [2, 3].map(|p| (dt, atol, p)))
-    });
+    let grid = [0.1, 0.2, 0.25, 0.3, 0.4, 0.5, 1.0]
+        .into_iter()
+        .flat_map(|dt| {
+            [1e-10, 1e-8, 1e-6, 1e-5]
+                .into_iter()
+                .flat_map(move |atol| [2, 3].map(|p| (dt, atol, p)))
+        });
     for (dt, atol, degree) in grid {
         let mut q = p.clone();
         q.solver.dt_s = dt;

@@ -11,7 +11,12 @@
 use std::path::Path;
 use std::process::Command;
 
-use sondetwin::msg::{FlightEvent, FlightState, LandingPrediction, RosMessage};
+#[path = "../tests/recorded.rs"]
+mod recorded;
+
+use sondetwin::msg::{FlightEvent, FlightState, LandingPrediction};
+
+use recorded::recorded;
 
 const SHORT: [&str; 5] = [
     "flight.balloon.model.gas.burst_diameter_m=1.7",
@@ -61,18 +66,6 @@ fn times(summary: &str) -> (f64, f64, f64) {
         .filter_map(|w| w.trim_end_matches(',').parse().ok())
         .collect();
     (nums[0], nums[1], nums[2])
-}
-
-fn recorded<M: RosMessage>(path: &Path, topic: &str) -> Vec<M> {
-    let bytes = std::fs::read(path).unwrap();
-    let mut v: Vec<(u64, M)> = mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == topic)
-        .map(|m| (m.log_time, M::from_cdr(&m.data).unwrap()))
-        .collect();
-    v.sort_by_key(|(t, _)| *t);
-    v.into_iter().map(|(_, m)| m).collect()
 }
 
 fn main() {

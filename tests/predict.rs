@@ -238,21 +238,9 @@ fn predict_starts_from_a_time_and_from_a_recording() {
     }
 }
 
-/// Every message of `topic` in `path`, decoded, in log-time order.
-fn recorded<M: sondetwin::msg::RosMessage>(path: &std::path::Path, topic: &str) -> Vec<M> {
-    let bytes = std::fs::read(path).unwrap();
-    let mut v: Vec<(u64, M)> = mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == topic)
-        .map(|m| (m.log_time, M::from_cdr(&m.data).unwrap()))
-        .collect();
-    v.sort_by_key(|(t, _)| *t);
-    v.into_iter().map(|(_, m)| m).collect()
-}
-
 #[test]
 fn the_node_predicts_while_flying_and_its_prediction_at_burst_holds_the_real_landing() {
+    use crate::recorded::recorded;
     use sondetwin::msg::{FlightEvent, FlightState, LandingPrediction};
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("run.mcap");

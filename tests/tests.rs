@@ -31,6 +31,7 @@ mod predict;
 mod record_files;
 mod record_memory;
 mod record_replay;
+mod recorded;
 mod reproduce;
 mod robustness;
 mod ros_graph;

@@ -236,7 +236,7 @@ pub fn run(args: RunArgs, ros: RosArgs) -> anyhow::Result<ExitCode> {
     );
     if let Some(p) = &summary.predictions {
         eprintln!(
-            "predictions: {} published, {} superseded by a newer one before they started, {} preempted by the burst's, {} unfinished at shutdown, {} failed",
+            "predictions: {} published, {} superseded by a newer one before they started, {} preempted by the burst's, {} stopped unfinished by the flight's end or a signal, {} failed",
             p.published, p.superseded, p.preempted, p.unfinished, p.failed
         );
     }

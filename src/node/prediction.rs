@@ -15,9 +15,11 @@
 //!   `seed + 1 + i` ([`crate::predict::member_seed`]); only *when* it is published depends on
 //!   the machine.
 //! - Shutdown: [`Predictor::close`] after the flight thread has stopped. At the end of the
-//!   flight (landing, duration) the ensemble being computed is finished and published, and so
-//!   is the burst's if it is still waiting; an interval's request still waiting is dropped.
-//!   On a signal [`Predictor::abort`] stops the ensemble at its next slab and drops the rest.
+//!   flight (landing, duration) the burst's prediction, being flown or waiting, is finished
+//!   and published: it is the one a landing is scored against. An interval's is stopped or
+//!   dropped: it can tell nothing the flight's end has not, and at a high speed it could keep
+//!   the node up for minutes. On a signal [`Predictor::abort`] stops the ensemble at its next
+//!   slab and drops the rest.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
@@ -57,7 +59,7 @@ pub struct PredictorCounts {
     pub superseded: u64,
     /// Interval ensembles stopped, unfinished, for the burst's request.
     pub preempted: u64,
-    /// Requests dropped or ensembles stopped at shutdown.
+    /// Requests dropped or ensembles stopped at the end of the flight or on a signal.
     pub unfinished: u64,
     /// Ensembles that failed (a member's flight failed; logged).
     pub failed: u64,
@@ -73,6 +75,8 @@ struct SlotState {
     pending: Option<Request>,
     /// Whether the ensemble being flown, if any, is the burst's.
     running: Option<bool>,
+    /// The ensemble being flown was stopped for the burst's request.
+    preempting: bool,
     closed: bool,
     aborted: bool,
     counts: PredictorCounts,
@@ -124,6 +128,7 @@ impl PredictionOffers {
             s.counts.superseded += 1;
         }
         if at_burst && s.running == Some(false) {
+            s.preempting = true;
             self.shared.stop.store(true, Ordering::Relaxed);
         }
         s.pending = Some(Request {
@@ -179,17 +184,21 @@ impl Predictor {
         Ok((Self { shared, thread }, offers))
     }
 
-    /// No more offers: the ensemble being flown is finished and handed on, and so is the
-    /// burst's request if it waits; an interval's waiting request is dropped. The thread ends
-    /// after that; the results channel closes with it.
-    pub fn close(&self) {
+    /// No more offers: the burst's ensemble, being flown or waiting, is finished and handed
+    /// on; an interval's is stopped at its next slab, or dropped. The thread ends after that;
+    /// the results channel closes with it. Returns whether the burst's is still to finish.
+    pub fn close(&self) -> bool {
         let mut s = self.shared.state.lock().expect("predictor lock");
         s.closed = true;
         if s.pending.as_ref().is_some_and(|p| !p.at_burst) {
             s.pending = None;
             s.counts.unfinished += 1;
         }
+        if s.running == Some(false) && !s.preempting {
+            self.shared.stop.store(true, Ordering::Relaxed);
+        }
         self.shared.ready.notify_one();
+        s.running == Some(true) || s.pending.is_some()
     }
 
     /// No more offers, and nothing more flown: the ensemble being flown stops at its next
@@ -241,6 +250,7 @@ fn work(
                 if let Some(r) = s.pending.take() {
                     // Under the lock, so a burst's offer made from now on stops this one.
                     s.running = Some(r.at_burst);
+                    s.preempting = false;
                     if !s.aborted {
                         shared.stop.store(false, Ordering::Relaxed);
                     }
@@ -283,9 +293,9 @@ fn work(
                     return;
                 }
             }
-            // Only a signal's abort and a burst's offer stop an ensemble.
-            Ok(None) if s.aborted => s.counts.unfinished += 1,
-            Ok(None) => s.counts.preempted += 1,
+            // Stopped for the burst's offer, or by the flight's end or a signal.
+            Ok(None) if s.preempting && !s.aborted => s.counts.preempted += 1,
+            Ok(None) => s.counts.unfinished += 1,
             Err(e) => {
                 s.counts.failed += 1;
                 tracing::warn!("prediction from t = {start_time_s:.1} s failed: {e}");
@@ -354,7 +364,7 @@ mod tests {
         wait_running(&p);
         offers.offer(&f, true);
         // Closed at once: the burst's request is still flown and handed on.
-        p.close();
+        assert!(p.close());
         let mut results = Vec::new();
         while let Some(r) = rx.blocking_recv() {
             results.push(r);
@@ -380,6 +390,24 @@ mod tests {
         assert!(burst.mean > 3000.0, "{burst:?}");
         assert_eq!((r.prediction.runs, r.prediction.landed), (3, 3));
         assert!(r.prediction.landing.is_some());
+    }
+
+    #[test]
+    fn the_flights_end_stops_an_interval_ensemble() {
+        let (p, offers, mut rx, f) = start();
+        offers.offer(&f, false);
+        wait_running(&p);
+        offers.offer(&f, false);
+        // Nothing of the burst's to finish: the node need not wait.
+        assert!(!p.close());
+        assert!(rx.blocking_recv().is_none());
+        assert_eq!(
+            p.join(),
+            PredictorCounts {
+                unfinished: 2,
+                ..PredictorCounts::default()
+            }
+        );
     }
 
     #[test]

@@ -470,15 +470,18 @@ pub async fn run_on(
         }
         drops.check(&mut sink, &counters, launch_ns, false);
     }
-    // The flight has stopped: the ensemble being flown is finished and published (on a
-    // signal, stopped), then the predictor ends and closes its channel.
+    // The flight has stopped: the burst's prediction, if it is still being flown or waits, is
+    // finished and published (on a signal, stopped), then the predictor ends and closes its
+    // channel.
     let prediction_counts = match predictor {
         Some(p) => {
             let mut aborted = shutdown.is_cancelled();
             if aborted {
                 p.abort();
-            } else {
-                p.close();
+            } else if p.close() {
+                tracing::info!(
+                    "the flight has ended; finishing the landing prediction from the burst state (a signal stops it)"
+                );
             }
             while predictions.is_some() {
                 tokio::select! {

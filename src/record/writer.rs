@@ -14,7 +14,7 @@
 //!
 //! Memory is bounded by parts: the mcap writer (0.26) keeps one chunk index (with one offset
 //! per channel in the chunk) for every chunk until it writes the summary, whether or not the
-//! summary is to hold them: 654 bytes per chunk with the node's 16 channels (the test
+//! summary is to hold them: 654 bytes per chunk with the node's 17 channels (the test
 //! `record_memory` measures it), i.e. per 0.5 s of wall time however slow the flight. So
 //! after [`RecorderOptions::chunks_per_file`] chunks the file is finished (summary and all)
 //! and the recording goes on in a new part beside it ([`part_path`]), each part a complete

@@ -333,6 +333,28 @@ fn the_node_predicts_while_flying_and_its_prediction_at_burst_holds_the_real_lan
         x, y, at_burst.ellipse_95.semi_major_m, at_burst.ellipse_95.semi_minor_m
     );
     assert!(m2 <= k95, "outside the 95 % ellipse");
+    // `inspect` holds every recorded prediction against the landing the same way.
+    let out = crate::cli_frames::sondetwin(&["inspect", "--json", rec.to_str().unwrap()]);
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let checks = summary["predictions"].as_array().unwrap();
+    assert_eq!(checks.len(), predictions.len(), "{summary}");
+    let check = checks
+        .iter()
+        .find(|c| !c["burst_ahead"].as_bool().unwrap())
+        .unwrap();
+    let m2_inspect = check["landing_mahalanobis2"].as_f64().unwrap();
+    assert!((check["k95"].as_f64().unwrap() - k95).abs() < 1e-9);
+    // It takes the radio at touchdown, this test the radio at the recording's end.
+    assert!(
+        (m2_inspect - m2).abs() <= 0.05 * m2 + 0.01,
+        "{m2_inspect} vs {m2}"
+    );
+    let text = crate::cli_frames::sondetwin(&["inspect", rec.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.contains(&format!("predictions   {}", predictions.len())) && text.contains("inside"),
+        "{text}"
+    );
     // A spread, not a point: the forecast's wind error moves the members by hundreds of metres.
     assert!(at_burst.ellipse_95.semi_major_m > 200.0, "{at_burst:?}");
 }

@@ -1,9 +1,10 @@
 //! What a recording holds, in one summary: duration, launch time, topics and counts, burst,
-//! peak acceleration and the acceleration-limit exceedances (`sondetwin inspect`).
+//! peak acceleration, the acceleration-limit exceedances and the landing predictions held
+//! against the landing (`sondetwin inspect`).
 
 use serde::Serialize;
 
-use crate::msg::{FlightEvent, FlightState, Telemetry};
+use crate::msg::{FlightEvent, FlightState, LandingPrediction, Telemetry};
 use crate::node::topics::Topic;
 use crate::record::reader::Recording;
 
@@ -83,6 +84,64 @@ impl StationLoss {
     }
 }
 
+/// A landing prediction the node made while flying, held against where the radio landed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PredictionCheck {
+    /// Simulation time of the state its members started from, s.
+    pub start_time_s: f64,
+    /// Whether the flight had not burst yet then.
+    pub burst_ahead: bool,
+    /// Members flown, and those that landed.
+    pub members: u32,
+    pub landed: u32,
+    /// The predicted mean landing point, WGS84 and in the launch frame (m east, north).
+    pub latitude_deg: f64,
+    pub longitude_deg: f64,
+    pub east_m: f64,
+    pub north_m: f64,
+    /// Semi-axes of its 95 % region, m.
+    pub semi_major_95_m: f64,
+    pub semi_minor_95_m: f64,
+    /// Squared Mahalanobis distance of the recorded landing from the predicted mean (none
+    /// without a recorded landing or a spread).
+    pub landing_mahalanobis2: Option<f64>,
+    /// The 95 % region's bound on it for this many landed members.
+    pub k95: f64,
+}
+
+impl PredictionCheck {
+    fn new(p: &LandingPrediction, landing_m: Option<[f64; 2]>) -> Self {
+        let k95 = if p.landed >= 3 {
+            crate::predict::prediction_ellipse_k(0.95, p.landed as usize)
+        } else {
+            f64::NAN
+        };
+        let (se, sn, r) = (
+            p.landing_sd_east_m,
+            p.landing_sd_north_m,
+            p.landing_correlation,
+        );
+        let m2 = landing_m.map(|[e, n]| {
+            let (x, y) = ((e - p.landing_east_m) / se, (n - p.landing_north_m) / sn);
+            (x * x - 2.0 * r * x * y + y * y) / (1.0 - r * r)
+        });
+        Self {
+            start_time_s: p.start_time_s,
+            burst_ahead: p.burst_ahead,
+            members: p.members,
+            landed: p.landed,
+            latitude_deg: p.landing_latitude_deg,
+            longitude_deg: p.landing_longitude_deg,
+            east_m: p.landing_east_m,
+            north_m: p.landing_north_m,
+            semi_major_95_m: p.ellipse_95.semi_major_m,
+            semi_minor_95_m: p.ellipse_95.semi_minor_m,
+            landing_mahalanobis2: m2.filter(|m| m.is_finite()),
+            k95,
+        }
+    }
+}
+
 /// The summary of a recording.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Inspection {
@@ -126,6 +185,8 @@ pub struct Inspection {
     pub flagged_frames: u64,
     /// Each ground station's reception (`link.stations`), in config order.
     pub stations: Vec<StationLoss>,
+    /// The landing predictions made while flying, in order, each held against the landing.
+    pub predictions: Vec<PredictionCheck>,
 }
 
 /// Tallies each station's reception over the telemetry, in time order.
@@ -263,6 +324,7 @@ pub fn inspect(rec: &Recording) -> Inspection {
     let mut limit = None;
     let mut burst = None;
     let (mut parachute_open, mut landing, mut line_break) = (None, None, None);
+    let mut landing_m = None;
     let mut peak: Option<Peak> = None;
     let raise = |p: Peak, peak: &mut Option<Peak>| {
         if p.mps2.is_finite() && peak.as_ref().is_none_or(|q| p.mps2 > q.mps2) {
@@ -351,10 +413,9 @@ pub fn inspect(rec: &Recording) -> Inspection {
                 });
             }
             FlightEvent::LANDED if landing.is_none() => {
-                let altitude_m = states
-                    .iter()
-                    .min_by_key(|(ts, _)| ts.abs_diff(*t))
-                    .map(|(_, s)| s.radio_pose.position.z);
+                let at = states.iter().min_by_key(|(ts, _)| ts.abs_diff(*t));
+                landing_m = at.map(|(_, s)| [s.radio_pose.position.x, s.radio_pose.position.y]);
+                let altitude_m = at.map(|(_, s)| s.radio_pose.position.z);
                 landing = Some(Burst {
                     t_s: rel(*t),
                     altitude_m,
@@ -398,6 +459,12 @@ pub fn inspect(rec: &Recording) -> Inspection {
         exceedances,
         flagged_frames,
         stations: station_losses(&telemetry, rel),
+        predictions: rec
+            .decoded::<LandingPrediction>(Topic::Prediction)
+            .0
+            .iter()
+            .map(|(_, p)| PredictionCheck::new(p, landing_m))
+            .collect(),
     }
 }
 
@@ -486,6 +553,37 @@ impl std::fmt::Display for Inspection {
                 x.end_s.map_or("end".into(), |e| format!("{e:.2} s")),
                 x.peak_mps2
                     .map_or("unknown".into(), |p| format!("{p:.2} m/s²"))
+            )?;
+        }
+        if !self.predictions.is_empty() {
+            writeln!(
+                f,
+                "  predictions   {} (mean landing, 95 % region; where the radio landed against it)",
+                self.predictions.len()
+            )?;
+        }
+        for p in &self.predictions {
+            let held = match p.landing_mahalanobis2 {
+                Some(m2) => format!(
+                    "; landed at Mahalanobis² {m2:.2}, {} (k {:.2})",
+                    if m2 <= p.k95 { "inside" } else { "outside" },
+                    p.k95
+                ),
+                None => String::new(),
+            };
+            writeln!(
+                f,
+                "    from t = {:.1} s{}: {:.5}°, {:.5}° ({:.0} m E, {:.0} m N), {}/{} landed, {:.0} × {:.0} m{held}",
+                p.start_time_s,
+                if p.burst_ahead { "" } else { " (after burst)" },
+                p.latitude_deg,
+                p.longitude_deg,
+                p.east_m,
+                p.north_m,
+                p.landed,
+                p.members,
+                p.semi_major_95_m,
+                p.semi_minor_95_m
             )?;
         }
         for s in &self.stations {

@@ -24,7 +24,7 @@ use std::process::Command;
 
 use sondetwin::flight::FlightParams;
 
-use moordyn_peer::{DT_S, TIME_SCHEME, Trajectory, fly_moordyn, fly_twin, try_fly_moordyn};
+use moordyn_peer::{DT_S, TIME_SCHEME, Trajectory, fly_moordyn, fly_twin};
 
 const DURATION_S: f64 = 120.0;
 const SAMPLE_S: f64 = 1.0;
@@ -94,10 +94,11 @@ fn main() {
 
     // MoorDyn: converged at half the shipped step; then its fastest stable step within the
     // tolerance (RK4's stability ends near 0.76 ms here).
-    let md_ref = fly_moordyn(&py, &p, DT_S / 2.0, DURATION_S, SAMPLE_S, 1);
+    let md_ref =
+        fly_moordyn(&py, &p, DT_S / 2.0, DURATION_S, SAMPLE_S, 1).unwrap_or_else(|e| panic!("{e}"));
     let mut md_best: Option<(f64, f64)> = None;
     for dt in [DT_S, 7e-4, 7.5e-4, 8e-4] {
-        match try_fly_moordyn(&py, &p, dt, DURATION_S, SAMPLE_S, 3) {
+        match fly_moordyn(&py, &p, dt, DURATION_S, SAMPLE_S, 3) {
             Ok(md) => {
                 let total = md.init_s + md.run_s;
                 let (w, err, ok) = accurate(&md.trajectory, &md_ref.trajectory);

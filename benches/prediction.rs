@@ -110,15 +110,14 @@ fn main() {
     let landed = events.iter().any(|e| e.kind == FlightEvent::LANDED);
     let last = &states.last().unwrap().radio_pose.position;
     for p in &predictions {
-        let (se, sn, r) = (
+        let (x, y) = (last.x - p.landing_east_m, last.y - p.landing_north_m);
+        let k = sondetwin::predict::prediction_ellipse_k(0.95, p.landed as usize);
+        let m2 = sondetwin::predict::mahalanobis2(
             p.landing_sd_east_m,
             p.landing_sd_north_m,
             p.landing_correlation,
+            [x, y],
         );
-        let (x, y) = (last.x - p.landing_east_m, last.y - p.landing_north_m);
-        let k = sondetwin::predict::prediction_ellipse_k(0.95, p.landed as usize);
-        let m2 =
-            ((x / se).powi(2) - 2.0 * r * (x / se) * (y / sn) + (y / sn).powi(2)) / (1.0 - r * r);
         println!(
             "prediction from t = {:7.1} s{}: mean landing {:6.0} m east, {:6.0} m north; the flight's {} {:6.0} m east, {:6.0} m north of it; Mahalanobis² {m2:5.2} ({} the 95 % ellipse, k = {k:.2}; semi-axes {:.0} × {:.0} m)",
             p.start_time_s,

@@ -154,7 +154,7 @@ fn case_b_flies_as_moordyn_flies_it() {
         return;
     };
     let p = FlightParams::validation_case_b();
-    let md = fly_moordyn(&py, &p, DT_S, 120.0, 1.0, 1);
+    let md = fly_moordyn(&py, &p, DT_S, 120.0, 1.0, 1).unwrap_or_else(|e| panic!("{e}"));
     let (twin, wall_s, _) = fly_twin(&p, 120.0, 1.0);
     let (w_md, w_twin) = (
         md.trajectory.mean_ascent_mps(60.0),

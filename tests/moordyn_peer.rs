@@ -150,22 +150,10 @@ ID  LineType  AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
     )
 }
 
-/// Flies `p` in MoorDyn for `duration_s`, sampled every `sample_s`, the best of `repeat`.
-/// Panics if MoorDyn fails (see [`try_fly_moordyn`]).
+/// Flies `p` in MoorDyn for `duration_s`, sampled every `sample_s`, the best of `repeat`. A
+/// MoorDyn failure (its integration diverging at too long a step, say) is an error with
+/// MoorDyn's own last words.
 pub fn fly_moordyn(
-    python: &Path,
-    p: &FlightParams,
-    dt_s: f64,
-    duration_s: f64,
-    sample_s: f64,
-    repeat: usize,
-) -> MoordynRun {
-    try_fly_moordyn(python, p, dt_s, duration_s, sample_s, repeat).unwrap_or_else(|e| panic!("{e}"))
-}
-
-/// As [`fly_moordyn`]; a MoorDyn failure (its integration diverging at too long a step, say)
-/// is an error with MoorDyn's own last words.
-pub fn try_fly_moordyn(
     python: &Path,
     p: &FlightParams,
     dt_s: f64,

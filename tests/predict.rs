@@ -317,16 +317,16 @@ fn the_node_predicts_while_flying_and_its_prediction_at_burst_holds_the_real_lan
     assert!(at_burst.burst_altitude_mean_m.is_nan());
     // The squared Mahalanobis distance of the real landing from the members' mean, against
     // the 95 % prediction ellipse's k for the members that landed.
-    let (se, sn, r) = (
-        at_burst.landing_sd_east_m,
-        at_burst.landing_sd_north_m,
-        at_burst.landing_correlation,
-    );
     let (x, y) = (
         landing[0] - at_burst.landing_east_m,
         landing[1] - at_burst.landing_north_m,
     );
-    let m2 = ((x / se).powi(2) - 2.0 * r * (x / se) * (y / sn) + (y / sn).powi(2)) / (1.0 - r * r);
+    let m2 = sondetwin::predict::mahalanobis2(
+        at_burst.landing_sd_east_m,
+        at_burst.landing_sd_north_m,
+        at_burst.landing_correlation,
+        [x, y],
+    );
     let k95 = sondetwin::predict::prediction_ellipse_k(0.95, at_burst.landed as usize);
     println!(
         "real landing {:.0} m east, {:.0} m north of the predicted mean: Mahalanobis² {m2:.2} (95 % ellipse: {k95:.2}, semi-axes {:.0} × {:.0} m)",

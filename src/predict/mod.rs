@@ -419,18 +419,27 @@ pub fn summarize(members: &[Member], site: Geodetic) -> Prediction {
 /// its squared Mahalanobis distance from the members' mean is at most
 /// [`prediction_ellipse_k`].
 pub fn inside_ellipse(spread: &LandingSpread, probability: f64, point: [f64; 2]) -> bool {
-    let (se, sn, r) = (spread.sd_east_m, spread.sd_north_m, spread.correlation);
-    let (a, b, d) = (se * se, r * se * sn, sn * sn);
-    let det = a * d - b * b;
-    if det <= 0.0 {
-        return false;
-    }
-    let (x, y) = (
+    let offset = [
         point[0] - spread.mean_east_m,
         point[1] - spread.mean_north_m,
+    ];
+    let m2 = mahalanobis2(
+        spread.sd_east_m,
+        spread.sd_north_m,
+        spread.correlation,
+        offset,
     );
-    let m2 = (d * x * x - 2.0 * b * x * y + a * y * y) / det;
+    // A degenerate spread gives NaN or infinity: outside.
     m2 <= prediction_ellipse_k(probability, spread.points)
+}
+
+/// Squared Mahalanobis distance of `offset_m` (east, north, m, from the landing mean) under
+/// a spread of standard deviations `sd_east_m`, `sd_north_m` and their `correlation`; NaN or
+/// infinite when the spread is degenerate.
+pub fn mahalanobis2(sd_east_m: f64, sd_north_m: f64, correlation: f64, offset_m: [f64; 2]) -> f64 {
+    let (x, y) = (offset_m[0] / sd_east_m, offset_m[1] / sd_north_m);
+    let r = correlation;
+    (x * x - 2.0 * r * x * y + y * y) / (1.0 - r * r)
 }
 
 #[cfg(test)]

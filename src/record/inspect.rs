@@ -116,14 +116,13 @@ impl PredictionCheck {
         } else {
             f64::NAN
         };
-        let (se, sn, r) = (
-            p.landing_sd_east_m,
-            p.landing_sd_north_m,
-            p.landing_correlation,
-        );
         let m2 = landing_m.map(|[e, n]| {
-            let (x, y) = ((e - p.landing_east_m) / se, (n - p.landing_north_m) / sn);
-            (x * x - 2.0 * r * x * y + y * y) / (1.0 - r * r)
+            crate::predict::mahalanobis2(
+                p.landing_sd_east_m,
+                p.landing_sd_north_m,
+                p.landing_correlation,
+                [e - p.landing_east_m, n - p.landing_north_m],
+            )
         });
         Self {
             start_time_s: p.start_time_s,

@@ -8,7 +8,8 @@ radiosonde_twin:
       wind:
         kind: paper
         gusts: {enabled: true}
-      string: {full_length_m: 30.0, initial_length_m: 3.0, payout_speed_mps: 0.5}
+      # The paper's elastic string, without the default line's material damping.
+      string: {full_length_m: 30.0, initial_length_m: 3.0, payout_speed_mps: 0.5, axial_damping_s: 0.0}
       # The train these scenarios were validated with: balloon-line-radio, no parachute, the
       # slower 0.65 kg nozzle lift.
       parachute: null

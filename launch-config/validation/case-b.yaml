@@ -12,7 +12,7 @@ radiosonde_twin:
         drag: {law: constant, cd: 0.27}
         attachment_offset_m: 0.0
         unwinder_mass_kg: 0.0
-      string: {full_length_m: 30.0, initial_length_m: 30.0, payout_speed_mps: 0.0, elements: 20, diameter_m: 0.001, mass_per_length_kgpm: 0.0005, axial_stiffness_n: 3900.0, normal_cd: 1.2}
+      string: {full_length_m: 30.0, initial_length_m: 30.0, payout_speed_mps: 0.0, elements: 20, diameter_m: 0.001, mass_per_length_kgpm: 0.0005, axial_stiffness_n: 3900.0, normal_cd: 1.2, axial_damping_s: 0.0}
       radio: {mass_kg: 0.25, drag_area_m2: 0.017, volume_m3: 0.0, attachment_offset_m: 0.0}
       wind: {kind: calm}
       parachute: null

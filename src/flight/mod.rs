@@ -298,6 +298,7 @@ impl Flight {
         positive("string.axial_stiffness_n", s.axial_stiffness_n)?;
         positive("string.diameter_m", s.diameter_m)?;
         positive("string.mass_per_length_kgpm", s.mass_per_length_kgpm)?;
+        non_negative("string.axial_damping_s", s.axial_damping_s)?;
         if s.initial_length_m > s.full_length_m {
             return Err(FlightError::InvalidParameter {
                 key: "string.initial_length_m",
@@ -339,6 +340,7 @@ impl Flight {
             positive("train.line.axial_stiffness_n", l.axial_stiffness_n)?;
             positive("train.line.diameter_m", l.diameter_m)?;
             positive("train.line.mass_per_length_kgpm", l.mass_per_length_kgpm)?;
+            non_negative("train.line.axial_damping_s", l.axial_damping_s)?;
             positive("train.payload.mass_kg", seg.payload.mass_kg)?;
             non_negative("train.payload.drag_area_m2", seg.payload.drag_area_m2)?;
             non_negative("train.payload.volume_m3", seg.payload.volume_m3)?;

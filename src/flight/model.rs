@@ -112,8 +112,41 @@ pub fn string_tension<T: Scalar>(strain: T, axial_stiffness_n: f64) -> T {
     }
 }
 
+/// Tangent axial stiffness dT/dε of [`string_tension`], N: zero when slack, rising over the
+/// toe, EA when taut. The material damping is proportional to it, so a slack line is undamped.
+pub fn string_stiffness<T: Scalar>(strain: T, axial_stiffness_n: f64) -> T {
+    let d = STRING_STRAIN_SMOOTHING;
+    let e = strain.re();
+    if e >= d {
+        T::from(axial_stiffness_n)
+    } else if e > 0.0 {
+        strain * (axial_stiffness_n / d)
+    } else {
+        T::from(0.0)
+    }
+}
+
+/// Damping ratio of the axial mode of angular frequency ω (rad/s) under the line's
+/// stiffness-proportional damping β (s): ζ = βω/2.
+///
+/// Why the line is damped at all: after burst the line hangs at under 1 N, in the toe of
+/// [`string_tension`], and the burst's snap rings along it (its half-wave at πc/L ≈ 175 rad/s
+/// on the default 50 m line, c = √(EA/μ) ≈ 2.8 km/s) with the elements passing in and out of
+/// slack. The scheme dissipates such modes at the nominal slab but resolves them once Newton's
+/// failures in the toe have shortened it, and the undamped ring then kept the slabs at
+/// 5–40 ms for 300 s of descent. A polymer line's internal friction kills that ring in
+/// a few cycles; with the default β = 1 ms the half-wave gets ζ ≈ 0.09 and the element-scale
+/// modes (≈ 2000 rad/s) are overdamped, while the radio's bounce on the line (√(EA/L/m) ≈
+/// 18 rad/s) keeps ζ < 0.01: the snatch the flaggers see is not smoothed away.
+pub fn string_damping_ratio(damping_s: f64, omega_radps: f64) -> f64 {
+    0.5 * damping_s * omega_radps
+}
+
 /// Position, velocity and acceleration of a point.
 type PointK<T> = [Vector3<T>; 3];
+
+/// An element's line, rest length (m) and rest length's rate (m/s, nonzero during payout).
+type ElementLine<'a> = (&'a StringParams, f64, f64);
 
 /// The per-instant constants of the chain: the top line's share, the only one that changes.
 struct InstantParts {
@@ -124,6 +157,8 @@ struct InstantParts {
     rate: [f64; 3],
     /// The top line's element rest length a(t)/N (m).
     l0: f64,
+    /// Its rate ȧ(t)/N during payout (m/s).
+    l0_rate: f64,
 }
 
 fn get3<T: Scalar>(s: &[T], i: usize) -> Vector3<T> {
@@ -375,11 +410,13 @@ impl FlightSystem {
     /// Masses, their rates and the element rest length at time t.
     fn instant(&self, t: f64) -> InstantParts {
         let (mass, rate) = self.masses(t);
-        let (len, _) = self.string_length(t);
+        let (len, rate_of_len) = self.string_length(t);
+        let n = self.params.string.elements as f64;
         InstantParts {
             mass,
             rate,
-            l0: len / self.params.string.elements as f64,
+            l0: len / n,
+            l0_rate: rate_of_len / n,
         }
     }
 
@@ -410,14 +447,14 @@ impl FlightSystem {
         }
     }
 
-    /// The line of element e and the element's rest length now, m.
-    fn element_line(&self, parts: &InstantParts, e: usize) -> (&StringParams, f64) {
+    /// The line of element e and the element's rest length now and its rate, m and m/s.
+    fn element_line(&self, parts: &InstantParts, e: usize) -> ElementLine<'_> {
         let li = self.element_line[e];
         let line = &self.lines[li];
         if li + 1 == self.lines.len() {
-            (line, parts.l0)
+            (line, parts.l0, parts.l0_rate)
         } else {
-            (line, line.full_length_m / line.elements as f64)
+            (line, line.full_length_m / line.elements as f64, 0.0)
         }
     }
 
@@ -426,7 +463,7 @@ impl FlightSystem {
         let parts = self.instant(t);
         (0..self.n_el)
             .map(|e| {
-                let (line, l0) = self.element_line(&parts, e);
+                let (line, l0, _) = self.element_line(&parts, e);
                 (l0, line.axial_stiffness_n)
             })
             .collect()
@@ -467,11 +504,11 @@ impl FlightSystem {
         &self,
         t: f64,
         element: usize,
-        (sp, l0): (&StringParams, f64),
+        line: ElementLine<'_>,
         pa: &PointK<T>,
         pb: &PointK<T>,
     ) -> [Vector3<T>; 2] {
-        self.element_forces_in(element, (sp, l0), pa, pb, |mid| self.air_motion(&mid, t))
+        self.element_forces_in(element, line, pa, pb, |mid| self.air_motion(&mid, t))
     }
 
     /// [`Self::element_forces`] with the air's velocity and material acceleration at the
@@ -480,7 +517,7 @@ impl FlightSystem {
     fn element_forces_in<T: Scalar>(
         &self,
         element: usize,
-        (sp, l0): (&StringParams, f64),
+        (sp, l0, l0_rate): ElementLine<'_>,
         pa: &PointK<T>,
         pb: &PointK<T>,
         air_motion: impl FnOnce(Vector3<T>) -> (Vector3<T>, Vector3<T>),
@@ -491,7 +528,13 @@ impl FlightSystem {
         let d = pb[0] - pa[0];
         let l = super::ground::chord_length(self.ground.as_ref(), d.dot(&d));
         let nvec = d * l.recip();
-        let s = string_tension(l / l0 - 1.0, sp.axial_stiffness_n);
+        let strain = l / l0 - 1.0;
+        let mut s = string_tension(strain, sp.axial_stiffness_n);
+        if sp.axial_damping_s > 0.0 {
+            // Material strain rate ε̇ = (l̇ − l·l̇₀/l₀)/l₀: paying out is not stretching.
+            let rate = (nvec.dot(&(pb[1] - pa[1])) - l * (l0_rate / l0)) * l0.recip();
+            s += string_stiffness(strain, sp.axial_stiffness_n) * rate * sp.axial_damping_s;
+        }
         let f = nvec * s; // on A, toward B
         if !self.params.aerodynamics {
             return [f, -f];
@@ -539,7 +582,7 @@ impl FlightSystem {
         &self,
         t: f64,
         element: usize,
-        (sp, l0): (&StringParams, f64),
+        (sp, l0, l0_rate): ElementLine<'_>,
         pa: &PointK<f64>,
         pb: &PointK<f64>,
     ) -> ([Vector3<f64>; 2], [[[f64; 18]; 3]; 2]) {
@@ -551,15 +594,27 @@ impl FlightSystem {
             .params
             .aerodynamics
             .then(|| self.wind.jet(((pa[0] + pb[0]) * 0.5).into(), t, true));
-        let forces = self.element_forces_in(element, (sp, l0), pa, pb, |_| match &jet {
+        let forces = self.element_forces_in(element, (sp, l0, l0_rate), pa, pb, |_| match &jet {
             Some(j) => (j.velocity.into(), j.material_acceleration().into()),
             None => (Vector3::zeros(), Vector3::zeros()),
         });
         let d = pb[0] - pa[0];
         let l = super::ground::chord_length(self.ground.as_ref(), d.dot(&d));
         let n = d * l.recip();
-        let st = string_tension(Dual64::new(l / l0 - 1.0, 1.0), sp.axial_stiffness_n);
-        let (s, s1) = (st.re, st.eps);
+        let strain = Dual64::new(l / l0 - 1.0, 1.0);
+        let st = string_tension(strain, sp.axial_stiffness_n);
+        // Tension s(ε, ε̇) = T(ε) + β·k(ε)·ε̇ and its partial derivatives s_ε, s_ε̇.
+        let (mut s, mut s1, mut s_rate) = (st.re, st.eps, 0.0);
+        let dv = pb[1] - pa[1];
+        let beta = sp.axial_damping_s;
+        let r0 = l0_rate / l0;
+        if beta > 0.0 {
+            let k = string_stiffness(strain, sp.axial_stiffness_n);
+            let rate = (n.dot(&dv) - l * r0) / l0;
+            s += beta * k.re * rate;
+            s1 += beta * k.eps * rate;
+            s_rate = beta * k.re;
+        }
         let aero = self.params.aerodynamics.then(|| {
             let dia = sp.diameter_m;
             let mid = (pa[0] + pb[0]) * 0.5;
@@ -602,9 +657,11 @@ impl FlightSystem {
                 [wj, air_aj],
             )
         });
-        // Derivatives (columns) in the directions (d, midpoint, mean velocity, mean acceleration).
-        let mut local = [nalgebra::SMatrix::<f64, 3, 12>::zeros(); 2];
-        for j in 0..12 {
+        // Derivatives (columns) in the directions (d, midpoint, mean velocity, mean acceleration,
+        // relative velocity ẋ_B − ẋ_A); the last only through the damping.
+        let cols = if beta > 0.0 { 15 } else { 12 };
+        let mut local = [nalgebra::SMatrix::<f64, 3, 15>::zeros(); 2];
+        for j in 0..cols {
             let unit = |k: usize| {
                 if j / 3 == k {
                     Vector3::ith(j % 3, 1.0)
@@ -612,10 +669,11 @@ impl FlightSystem {
                     Vector3::zeros()
                 }
             };
-            let (dd, dmid, dum, dacc) = (unit(0), unit(1), unit(2), unit(3));
+            let (dd, dmid, dum, dacc, ddv) = (unit(0), unit(1), unit(2), unit(3), unit(4));
             let dl = n.dot(&dd);
             let dn = (dd - n * dl) * l.recip();
-            let df = n * (s1 * dl / l0) + dn * s;
+            let drate = (dn.dot(&dv) + n.dot(&ddv) - dl * r0) / l0;
+            let df = n * (s1 * dl / l0 + s_rate * drate) + dn * s;
             let mut dload = Vector3::zeros();
             if let Some((sc, vecs, [wj, air_aj])) = &aero {
                 let [
@@ -673,8 +731,8 @@ impl FlightSystem {
                 for k in 0..3 {
                     row[k] = -lr[k] + 0.5 * lr[3 + k];
                     row[9 + k] = lr[k] + 0.5 * lr[3 + k];
-                    row[3 + k] = 0.5 * lr[6 + k];
-                    row[12 + k] = 0.5 * lr[6 + k];
+                    row[3 + k] = 0.5 * lr[6 + k] - lr[12 + k];
+                    row[12 + k] = 0.5 * lr[6 + k] + lr[12 + k];
                     row[6 + k] = 0.5 * lr[9 + k];
                     row[15 + k] = 0.5 * lr[9 + k];
                 }
@@ -691,7 +749,7 @@ impl FlightSystem {
         &self,
         t: f64,
         element: usize,
-        line: (&StringParams, f64),
+        line: ElementLine<'_>,
         pa: &PointK<DualSVec64<N>>,
         pb: &PointK<DualSVec64<N>>,
     ) -> [Vector3<DualSVec64<N>>; 2] {
@@ -1344,6 +1402,8 @@ mod tests {
     fn local_jacobian_equals_whole_residual_jacobian() {
         let mut p = FlightParams::paper_takeoff();
         p.string.elements = 5;
+        // Strong material damping, so that its derivatives (strain rate, payout) weigh in.
+        p.string.axial_damping_s = 0.05;
         p.balloon.attachment_offset_m = 0.7;
         p.balloon.aero_offset_m = 0.2;
         p.balloon.kappa = 0.8;

@@ -101,6 +101,10 @@ pub struct StringParams {
     pub skin_friction_k: f64,
     /// Normal drag coefficient; none means the cylinder law by Reynolds number (default: none).
     pub normal_cd: Option<f64>,
+    /// Stiffness-proportional axial damping β of the line's material, s: the tension gains
+    /// β·k(ε)·ε̇ with k the tangent axial stiffness (default: `1e-3`; 0: the paper's elastic
+    /// string). See [`crate::flight::model::string_damping_ratio`].
+    pub axial_damping_s: f64,
 }
 
 impl Default for StringParams {
@@ -115,6 +119,7 @@ impl Default for StringParams {
             axial_stiffness_n: 3900.0,
             skin_friction_k: 1.0,
             normal_cd: None,
+            axial_damping_s: 1e-3,
         }
     }
 }
@@ -296,6 +301,8 @@ impl FlightParams {
                 axial_stiffness_n: 3900.0,
                 skin_friction_k: 1.0,
                 normal_cd: Some(1.2),
+                // MoorDyn's case B line has no internal damping (BA = 0), nor has the paper's.
+                axial_damping_s: 0.0,
             },
             radio: RadioParams {
                 mass_kg: 0.25,
@@ -340,6 +347,8 @@ impl FlightParams {
         p.string.full_length_m = 30.0;
         p.string.initial_length_m = 3.0;
         p.string.payout_speed_mps = 0.5;
+        // The paper's string is elastic, without the material damping of the default line.
+        p.string.axial_damping_s = 0.0;
         p
     }
 

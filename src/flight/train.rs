@@ -89,6 +89,9 @@ pub struct LinePart {
     pub skin_friction_k: f64,
     /// Normal drag coefficient; none means the cylinder law by Reynolds number (default: none).
     pub normal_cd: Option<f64>,
+    /// Stiffness-proportional axial damping β of the line's material, s (default: `1e-3`; 0:
+    /// the paper's elastic string).
+    pub axial_damping_s: f64,
     /// The unwinder it is paid out from (default: none, fully out at launch; only the line
     /// right under the balloon can have one).
     pub unwinder: Option<UnwinderPart>,
@@ -105,6 +108,7 @@ impl Default for LinePart {
             axial_stiffness_n: s.axial_stiffness_n,
             skin_friction_k: s.skin_friction_k,
             normal_cd: s.normal_cd,
+            axial_damping_s: s.axial_damping_s,
             unwinder: None,
         }
     }
@@ -126,6 +130,7 @@ impl LinePart {
             axial_stiffness_n: self.axial_stiffness_n,
             skin_friction_k: self.skin_friction_k,
             normal_cd: self.normal_cd,
+            axial_damping_s: self.axial_damping_s,
         }
     }
 }

@@ -98,12 +98,24 @@ fn window(from_s: f64, until_s: f64, overrides: &[String]) {
     let yaml = sondetwin::config::load(&path, overrides).expect("launch-config/default.yaml");
     let mut f = Flight::new(yaml.config.flight, yaml.config.seed).expect("flight");
     let mut mark = None;
+    let mut events = String::new();
     while f.time_s() < until_s {
         if mark.is_none() && f.time_s() >= from_s {
             mark = Some((Instant::now(), cpu_time_s(), f.stats(), f.time_s()));
         }
-        if let StepOutcome::Landed(_) = f.step().expect("step") {
-            break;
+        match f.step().expect("step") {
+            StepOutcome::Burst { time_s, altitude_m } => {
+                events += &format!("; burst at {altitude_m:.1} m, t = {time_s:.2} s");
+            }
+            StepOutcome::Landed(l) => {
+                let [e, n, _] = l.position_m;
+                events += &format!(
+                    "; landed at t = {:.2} s, ({e:.1}, {n:.1}) m, {:.2} m/s",
+                    l.time_s, l.touchdown_speed_mps
+                );
+                break;
+            }
+            _ => {}
         }
     }
     let Some((wall0, cpu0, s0, t0)) = mark else {
@@ -113,7 +125,7 @@ fn window(from_s: f64, until_s: f64, overrides: &[String]) {
     let cpu = cpu_between(cpu0, cpu_time_s());
     let st = f.stats();
     println!(
-        "default.yaml {overrides:?}, {t0:.1}..{:.1} s: wall {:.3} s{cpu}; steps {}, Newton {}, Jacobians {}, rejected {}",
+        "default.yaml {overrides:?}, {t0:.1}..{:.1} s: wall {:.3} s{cpu}; steps {}, Newton {}, Jacobians {}, rejected {}{events}",
         f.time_s(),
         wall0.elapsed().as_secs_f64(),
         st.steps - s0.steps,

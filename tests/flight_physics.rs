@@ -1,7 +1,7 @@
 //! Issue 9's physics corrections: accelerations from the equations of motion (convergence in
 //! Δt) and the air's acceleration on bodies and string.
 
-use sondetwin::flight::{BallModel, Flight, FlightParams};
+use sondetwin::flight::{BallModel, Flight, FlightParams, TrainPart};
 use sondetwin::physics::atmosphere::Atmosphere;
 use sondetwin::physics::drag::DragLaw;
 use sondetwin::physics::gust::{GustWave, Gusts};
@@ -70,23 +70,17 @@ fn radio_peak_specific_force_converges_with_the_step_over_the_first_120_s() {
     assert!(hi / lo - 1.0 < 0.03, "{peaks:?}");
 }
 
-/// Issue 9 asks that the radio's peak specific force over burst ± 30 s agree within 3 % at
-/// Δt = 0.1, 0.05 and 0.025 s; it does not yet (measured 90.3, 64.6 and 62.0 m/s²). Not the
-/// state at the burst: the burst instant is found exactly (954.84 s in every run) and the whole
-/// state there agrees between Δt = 0.1 and 0.05 s to 6.5e-5 m and 8e-8 m/s. Not the event slabs
-/// alone either: they are 0.01 s after the burst in every run, and at 0.005 s the three peaks
-/// are 72.3, 65.7 and 63.3 m/s², at 0.0025 s 55.6 and 79.7 (Δt = 0.1, 0.05). The snatch on the
-/// string gone slack is so sensitive that states agreeing to 1e-7 part within 2 s: sampled at
-/// 20 kHz, Δt = 0.1 shows a 706 m/s² spike 1.2 s after the burst and Δt = 0.05 one of 109 m/s²
-/// at 1.6 s, and equations of motion taken at the slab nodes only (blended between them) keep
-/// the 0.1 s run's spike (151.5, 61.9, 58.7 m/s²), so it is in the solution, not in the
-/// sampling. What holds is the agreement of the two finer steps (within 5 %), asserted here,
-/// with all three printed. The default train in calm air (no fluctuation models: their forcing is
-/// not the question here), with a 1.7 m burst diameter so that it bursts at about 4 km, ten
-/// minutes after launch, instead of 33 km: the burst, the falling radio's snatch on the
-/// string and the parachute's opening are the same events.
+/// Issue 9: the radio's peak specific force over burst ± 30 s agrees within 3 % at Δt = 0.1,
+/// 0.05 and 0.025 s (measured 55.35, 55.35 and 55.27 m/s², spread 0.13 %, all at 956.77 s).
+/// It did not before the line had its material damping (90.3, 64.6 and 62.0 m/s²): the burst
+/// instant and state agreed between the steps, but the snatch on the string gone slack rang
+/// along the undamped line and states agreeing to 1e-7 parted within 2 s. The default train
+/// in calm air (no fluctuation models: their forcing is not the question here), with a 1.7 m
+/// burst diameter so that it bursts at about 4 km, sixteen minutes after launch, instead of
+/// 33 km: the burst, the falling radio's snatch on the string and the parachute's opening are
+/// the same events.
 #[test]
-fn radio_peak_specific_force_over_burst_plus_minus_30_s_agrees_at_the_finer_steps() {
+fn radio_peak_specific_force_over_burst_plus_minus_30_s_converges_with_the_step() {
     let mut p = FlightParams::default();
     if let BallModel::Gas(b) = &mut p.balloon.model {
         b.burst_diameter_m = Some(1.7);
@@ -126,9 +120,7 @@ fn radio_peak_specific_force_over_burst_plus_minus_30_s_agrees_at_the_finer_step
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     println!("spread {:.2} %", (hi / lo - 1.0) * 100.0);
-    let fine = peaks[1] / peaks[2] - 1.0;
-    println!("Δt = 0.05 against 0.025 s: {:.2} %", fine * 100.0);
-    assert!(fine.abs() < 0.05, "{peaks:?}");
+    assert!(hi / lo - 1.0 < 0.03, "{peaks:?}");
 }
 
 /// A train of parts each with the same ratio r of air inertia to own inertia, in still air
@@ -324,31 +316,32 @@ fn momentum_and_energy(f: &Flight, p: &FlightParams) -> ([f64; 3], [f64; 3]) {
 }
 
 /// Issue 9: every shipped train, set moving in vacuum without gravity, keeps its total mass
-/// and its total linear momentum to round-off (the Newton tolerance); and once the snap's
-/// axial modes are resolved (`event_step_s` = 1 ms) its energy (kinetic, rotational and the
-/// lines' strain energy) from the top line's snap on never rises above its value at the snap
-/// beyond [`SNAP_TRUNCATION`] and ends below it.
+/// and its total linear momentum to round-off (the Newton tolerance), and its energy (kinetic,
+/// rotational and the lines' strain energy) from the top line's snap on never rises above its
+/// value at the snap beyond [`SNAP_TRUNCATION`] and ends below it.
 ///
-/// At the shipped `event_step_s` = 10 ms that does NOT hold and is only printed:
-/// default.yaml gains 0.65 J in the one step at 48.14 s in which its slack string comes taut
-/// again (0.42 J kinetic before, 0.79 J kinetic and 0.27 J strain after), no-parachute.yaml
-/// ends 23 % above its energy at the snap. The cause: the string's axial modes (5.6 ms period
-/// for 2.5 m elements) are not resolved, the slack-to-taut transition falls between the
-/// slab's three Gauss points, and the slab's displacement-jump term −φ̇(0)·M̄·[[q]], which is
-/// not sign-definite, pumps energy in (200 slabs rejected). Not the Euler-parameter
-/// normalisation (rotational energy stays below 1e-4 J; without the projection the gain is
-/// 0.82 J) nor the lumped masses (total mass holds to 1e-12). A 1 ms event step, shipped, moved
-/// the peak accelerations of the convergence tests apart (38.3, 38.9, 43.4 m/s² over the first
-/// 120 s at Δt = 0.1, 0.05, 0.025 s), so it is not the default yet.
+/// The shipped trains (default.yaml, no-parachute.yaml, dual-payload.yaml) have the line's
+/// material damping (`axial_damping_s` = 1 ms) and hold it at the shipped `event_step_s` =
+/// 10 ms as well as at 1 ms. Measured at 10 ms (highest energy after the snap over its value
+/// at the snap): −2.9e-4, −3.2e-4, −3.6e-4; largest gain in one step 4.9e-6 J of 0.43 J. The
+/// paper's two scenarios keep the paper's elastic string (paper-takeoff.yaml, case B, whose
+/// MoorDyn peer has no line damping either) and hold it only once the snap's axial modes are
+/// resolved at 1 ms: at 10 ms paper-takeoff.yaml gains 0.76 J in the one step at 54.8 s in
+/// which the stopped unwinder snaps the string taut (printed, not asserted). The cause: the
+/// string's axial modes (5.6 ms period for 2.5 m elements) are not resolved, the slack-to-taut
+/// transition falls between the slab's three Gauss points, and the slab's displacement-jump
+/// term −φ̇(0)·M̄·[[q]], which is not sign-definite, pumps energy into an undamped ring. Not
+/// the Euler-parameter normalisation (rotational energy stays below 1e-4 J) nor the lumped
+/// masses (total mass holds to 1e-12).
 #[test]
 fn every_shipped_train_in_vacuum_keeps_its_momentum_and_never_gains_energy_once_the_snap_is_resolved()
  {
-    for (name, resolved) in [
-        "default.yaml",
-        "no-parachute.yaml",
-        "paper-takeoff.yaml",
-        "validation/case-b.yaml",
-        "dual-payload.yaml",
+    for ((name, damped), resolved) in [
+        ("default.yaml", true),
+        ("no-parachute.yaml", true),
+        ("paper-takeoff.yaml", false),
+        ("validation/case-b.yaml", false),
+        ("dual-payload.yaml", true),
     ]
     .into_iter()
     .flat_map(|n| [(n, false), (n, true)])
@@ -360,6 +353,21 @@ fn every_shipped_train_in_vacuum_keeps_its_momentum_and_never_gains_energy_once_
         };
         let name = name.as_str();
         let mut p = train_in_vacuum(name.split(' ').next().unwrap());
+        // The flag says what the config holds: every line of the train damped, or none.
+        let betas: Vec<f64> = match &p.train {
+            Some(parts) => parts
+                .iter()
+                .filter_map(|part| match part {
+                    TrainPart::Line(l) => Some(l.axial_damping_s),
+                    _ => None,
+                })
+                .collect(),
+            None => vec![p.string.axial_damping_s],
+        };
+        assert!(
+            betas.iter().all(|&b| (b > 0.0) == damped),
+            "{name}: line damping {betas:?}"
+        );
         if resolved {
             p.event_step_s = 0.001;
         }
@@ -421,7 +429,7 @@ fn every_shipped_train_in_vacuum_keeps_its_momentum_and_never_gains_energy_once_
             "{name}: highest energy after the snap {:+.3e} of its value at the snap",
             e_max / e0 - 1.0
         );
-        if !resolved {
+        if !resolved && !damped {
             continue;
         }
         assert!(

@@ -233,7 +233,7 @@ impl HumidityCoefficients {
     }
 
     /// The matrix method (the reference decoder's second, "advanced" one), before clamping:
-    /// Σ mtxH[j][k]·Cp^j·((Tu − 20)/180)^k · e_s(Tu)/e_s(T), with Cp corrected for the
+    /// Σ mtxH\[j\]\[k\]·Cp^j·((Tu − 20)/180)^k · e_s(Tu)/e_s(T), with Cp corrected for the
     /// ambient pressure `p_hpa` (measured, or estimated from the altitude).
     pub fn matrix_rh(&self, fh: f64, t_c: f64, tu_c: f64, p_hpa: f64) -> f64 {
         let cp = self.corrected_cp(self.cp(fh), tu_c, p_hpa);

@@ -17,7 +17,9 @@
 //!   strong form is simpler and exact).
 //! - **String**: N linear elements along s' ∈ [0, 1], rest length a(t)/N each; S = EA(λ − 1),
 //!   tension only, with a C¹ toe of width 5e-4 in strain at slack
-//!   ([`model::STRING_STRAIN_SMOOTHING`]); skin friction kπDμu_t, normal drag ½C_D(Re)·D·ρ|u_n|u_n and added mass
+//!   ([`model::STRING_STRAIN_SMOOTHING`]), plus the line's material damping β·k(ε)·ε̇ (k the
+//!   tangent stiffness, β = `axial_damping_s`, 0 for the paper's elastic string; see
+//!   [`model::string_damping_ratio`]); skin friction kπDμu_t, normal drag ½C_D(Re)·D·ρ|u_n|u_n and added mass
 //!   ρ·πD²/4 on the normal acceleration, evaluated at each element's midpoint and lumped half to
 //!   each end. **Lumped masses**: ρa/N per interior node, ρa/(2N) at each end, carried by the
 //!   radio and by the ball (at their mass centres; a 0.1–1 g simplification).

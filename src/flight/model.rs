@@ -40,7 +40,8 @@ fn dot_in_order<T: Scalar>(a: &Quaternion<T>, b: &Quaternion<T>) -> T {
 /// after the burst is so sensitive to round-off that with the products (here and in
 /// [`e_times`]) and nalgebra's pairwise sums for ε·ε its peak specific force at Δt = 0.1, 0.05
 /// and 0.025 s went from 90, 65, 62 to 146, 93, 156 m/s² (tests/flight_physics.rs,
-/// `radio_peak_specific_force_over_burst_plus_minus_30_s_agrees_at_the_finer_steps`).
+/// `radio_peak_specific_force_over_burst_plus_minus_30_s_converges_with_the_step`; that was
+/// before the line's material damping).
 fn axis_bilinear<T: Scalar>(a: &Quaternion<T>, b: &Quaternion<T>) -> Vector3<T> {
     let ([a1, a2, a3, a4], [b1, b2, b3, b4]): ([T; 4], [T; 4]) = (a.coords.into(), b.coords.into());
     Vector3::new(

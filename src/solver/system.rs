@@ -59,8 +59,8 @@ pub enum SystemError {
 }
 
 impl SystemError {
-    /// Ok if every value is finite; otherwise the first bad one, as "`what` of <name of its
-    /// coordinate>" (`name` gives the coordinate names, e.g. `SecondOrderSystem::coordinate_name`).
+    /// Ok if every value is finite; otherwise the first bad one, as "`what` of \<name of its
+    /// coordinate\>" (`name` gives the coordinate names, e.g. `SecondOrderSystem::coordinate_name`).
     pub fn check_finite(
         what: &str,
         values: &[f64],

@@ -102,6 +102,12 @@ fn predict_refuses_nonsense_with_a_reason() {
         !out.status.success() && e.contains("drag_ratio_sigma"),
         "{e}"
     );
+    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .args(["predict", &config(), "--slab", "0"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains("--slab 0"), "{e}");
 }
 
 /// Issue 13: the ensemble's landing spread is the spread of independent `simulate` runs of

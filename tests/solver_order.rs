@@ -457,3 +457,32 @@ fn free_top_order_by_constraint_formulation() {
         assert!(projected > 2.0 * p as f64 - 0.5, "p={p}: {projected}");
     }
 }
+
+/// The nominal slab can change between slabs (an ensemble member flying on from a copy of a
+/// flight with longer slabs): the slab grows to a longer one as after a rejection, is cut
+/// at once to a shorter one, stays accurate, and a nonsensical one is refused by name.
+#[test]
+fn the_nominal_slab_changes_between_slabs() {
+    let sys = DampedOscillator {
+        omega: 2.0,
+        zeta: 0.05,
+    };
+    let mut s = TdgSolver::new(&sys, 0.0, &[1.0], &[0.0], opts(2, 0.05)).unwrap();
+    for _ in 0..5 {
+        s.step(&sys).unwrap();
+    }
+    let e = s.set_nominal_dt(-1.0).unwrap_err().to_string();
+    assert!(e.contains("dt_s"), "{e}");
+    s.set_nominal_dt(0.2).unwrap();
+    let lengths: Vec<f64> = (0..20).map(|_| s.step(&sys).unwrap()).collect();
+    assert_eq!(*lengths.last().unwrap(), 0.2, "{lengths:?}");
+    s.set_nominal_dt(0.01).unwrap();
+    assert_eq!(s.step(&sys).unwrap(), 0.01);
+    let (u, du) = sys.exact(1.0, 0.0, s.time());
+    assert!(
+        (s.positions()[0] - u).abs() < 1e-3 && (s.velocities()[0] - du).abs() < 1e-3,
+        "{} {u} {} {du}",
+        s.positions()[0],
+        s.velocities()[0]
+    );
+}

@@ -42,6 +42,11 @@ pub struct PredictArgs {
     /// about six times slower, and the landing moves little next to the forecast's error.
     #[arg(long)]
     pub fluctuations: bool,
+    /// Nominal slab length of members flying without the fluctuation models, s (never
+    /// shorter than the config's `flight.solver.dt_s`): their smooth flight lands at the same
+    /// point to 0.1 m with 0.1 s or 1 s slabs, in half the time at 1 s.
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub slab: f64,
     /// Scatter the burst diameter too (the planners' Weibull, `flight.descent.burst_scatter`).
     /// Off by default: with the shipped latex film (1 MPa) the balloon floats if its burst
     /// diameter exceeds the nominal by about 5 %, and the Weibull's median is 9 % above it.
@@ -107,6 +112,12 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
     if args.threads == Some(0) {
         bail!("--threads 0: give at least 1 (default: every core)");
     }
+    if !(args.slab.is_finite() && args.slab > 0.0) {
+        bail!(
+            "--slab {}: must be a slab length in seconds > 0 (default 1)",
+            args.slab
+        );
+    }
     let (loaded, replayed) = match (&args.from, &args.config) {
         (Some(rec), _) => {
             let (l, r) = super::simulate::load_recorded(rec, &args.set, false)?;
@@ -129,6 +140,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
         scatter,
         burst_scatter: args.burst_scatter || c.flight.descent.burst_scatter,
         fluctuations: args.fluctuations,
+        smooth_slab_s: args.slab,
         ..EnsembleOptions::default()
     };
     let started = Instant::now();

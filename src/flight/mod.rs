@@ -675,6 +675,25 @@ impl Flight {
         self.solver.invalidate_jacobian();
     }
 
+    /// Whether any fluctuation model is in use (gusts, vertical air motion, the balloon's
+    /// wake).
+    pub fn has_fluctuations(&self) -> bool {
+        self.sys.wind.gusts().is_some()
+            || self.sys.wind.vertical().is_some()
+            || self.sys.wake.is_some()
+    }
+
+    /// Changes the solver's nominal slab length `flight.solver.dt_s` from now on, and the
+    /// Euler parameters' normalisation time that scales with it: an ensemble member that flies
+    /// without the fluctuation models needs no 0.1 s slabs (see
+    /// [`crate::predict::EnsembleOptions::smooth_slab_s`]).
+    pub fn set_nominal_slab(&mut self, dt_s: f64) -> Result<(), FlightError> {
+        self.solver.set_nominal_dt(dt_s)?;
+        self.sys.params.solver.dt_s = dt_s;
+        self.sys.tau_s = self.sys.params.normalisation_alpha * dt_s;
+        Ok(())
+    }
+
     /// Turns the fluctuation models off from now on (gusts, vertical air motion, the
     /// balloon's wake), in the wind in use and in the fields still due: an ensemble member
     /// started from a flight in progress flies the mean wind and its error only.

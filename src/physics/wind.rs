@@ -13,9 +13,10 @@ use num_dual::Dual2_64;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
+use wide::f64x4;
 
 use super::Scalar;
-use super::gust::{GustError, GustParams, Gusts};
+use super::gust::{GustError, GustParams, Gusts, sin_cos4};
 use super::vertical::{VerticalAirMotion, VerticalError, VerticalParams};
 
 /// Reference height z₁ of the paper's polynomial (15), m.
@@ -336,12 +337,37 @@ impl MeanWindError {
         }
     }
 
-    /// The offset at altitude `z_m` (east, north), m/s.
+    /// The offset at altitude `z_m` (east, north), m/s, with exact first and second
+    /// derivatives on dual numbers: from the plain jet of [`MeanWindError::offset_jet`] as
+    /// v + v′h + ½v″h², h = z − re(z), whose derivative parts up to second order are v′ and v″.
     pub fn offset_mps<T: Scalar>(&self, z_m: T) -> [T; 2] {
+        let z = z_m.re();
+        let jet = self.offset_jet(z);
+        if TypeId::of::<T>() == TypeId::of::<f64>() {
+            return jet.map(|[v, _, _]| T::from(v));
+        }
+        let h = z_m - z;
+        jet.map(|[v, v1, v2]| h * (h * (0.5 * v2) + v1) + v)
+    }
+
+    /// The offset (east, north) and its first and second derivatives in altitude at a plain
+    /// `z_m`: m/s, 1/s, 1/(m·s). Four modes at a time: every wind evaluation of an ensemble
+    /// member (every string point, Gauss point and Newton iteration) takes it, and mode by mode
+    /// on second-order duals its cosines were a third of a member's time.
+    fn offset_jet(&self, z_m: f64) -> [[f64; 3]; 2] {
+        const { assert!(ERROR_MODES % 4 == 0) };
+        let zz = f64x4::splat(z_m);
         self.modes.map(|modes| {
-            modes.iter().fold(T::from(0.0), |sum, &(kappa, phase)| {
-                sum + (z_m * kappa + phase).cos() * self.amplitude_mps
-            })
+            let mut acc = [f64x4::splat(0.0); 3];
+            for block in modes.chunks_exact(4) {
+                let kappa = f64x4::from_array(std::array::from_fn(|l| block[l].0));
+                let phase = f64x4::from_array(std::array::from_fn(|l| block[l].1));
+                let (sin, cos) = sin_cos4(kappa.mul_add(zz, phase));
+                acc[0] += cos;
+                acc[1] -= kappa * sin;
+                acc[2] -= kappa * kappa * cos;
+            }
+            acc.map(|a| a.reduce_add() * self.amplitude_mps)
         })
     }
 
@@ -793,6 +819,39 @@ impl WindConfig {
 mod tests {
     use super::*;
     use num_dual::{Dual64, DualSVec64};
+
+    #[test]
+    fn mean_error_offset_and_its_derivatives_are_the_sum_of_its_modes() {
+        use rand::SeedableRng;
+        let e = MeanWindError::sample(0.1, 2.0, 4000.0, &mut ChaCha8Rng::seed_from_u64(3));
+        for z in [0.0, 1234.5, 17_000.0, 34_999.9] {
+            let got = e.offset_mps(Dual2_64::from_re(z).derivative());
+            for (c, modes) in e.modes.iter().enumerate() {
+                // Mode by mode with libm: a cos θ, −aκ sin θ, −aκ² cos θ.
+                let (mut want, mut size) = ([0.0; 3], [0.0f64; 3]);
+                for &(kappa, phase) in modes {
+                    let (sin, cos) = (kappa * z + phase).sin_cos();
+                    let a = e.amplitude_mps;
+                    let terms = [a * cos, -a * kappa * sin, -a * kappa * kappa * cos];
+                    for k in 0..3 {
+                        want[k] += terms[k];
+                        size[k] += terms[k].abs();
+                    }
+                }
+                let g = [got[c].re, got[c].v1, got[c].v2];
+                for k in 0..3 {
+                    // Round-off of the sum of its terms, order by order.
+                    let tol = 1e-14 * size[k];
+                    assert!(
+                        (g[k] - want[k]).abs() <= tol,
+                        "z {z} c {c} order {k}: {g:?} {want:?}"
+                    );
+                }
+            }
+            let plain = e.offset_mps(z);
+            assert_eq!(plain, [got[0].re, got[1].re]);
+        }
+    }
 
     #[test]
     fn profile_derivative_matches_finite_difference() {

@@ -36,6 +36,15 @@ pub struct EnsembleOptions {
     /// Keep the config's fluctuation models (gusts, vertical air motion, the wake); off, a
     /// member flies the mean wind and its error only, about six times faster.
     pub fluctuations: bool,
+    /// Nominal slab length of members that fly without the fluctuation models, s (default:
+    /// `1.0`; never shorter than the config's). Without gusts, vertical air motion and wake
+    /// the flight is smooth between its events, which keep their own short slabs
+    /// (`flight.event_step_s`): the default flight then bursts at the same 34 336.1 m and
+    /// lands at the same point to 0.1 m at slabs of 0.1, 0.2, 0.4 and 1 s, in half the time
+    /// at 1 s (the flight bench's `--window 0 9000` with the models off and
+    /// `flight.solver.dt_s` set). Members that fly the fluctuation models keep the config's
+    /// slab, which their 2 Hz gusts need.
+    pub smooth_slab_s: f64,
     /// Interval of the tracks kept for the plot, s of simulated time.
     pub track_interval_s: f64,
     /// A member that has not landed by this simulated time is given up, s.
@@ -50,6 +59,7 @@ impl Default for EnsembleOptions {
             scatter: ScatterParams::ENSEMBLE,
             burst_scatter: false,
             fluctuations: false,
+            smooth_slab_s: 1.0,
             track_interval_s: 30.0,
             max_time_s: 6.0 * 3600.0,
         }
@@ -105,6 +115,7 @@ pub fn member_params(params: &FlightParams, opts: &EnsembleOptions) -> FlightPar
         p.wind.gusts.enabled = false;
         p.wind.vertical.enabled = false;
         p.balloon.wake.enabled = false;
+        p.solver.dt_s = p.solver.dt_s.max(opts.smooth_slab_s);
     }
     p
 }
@@ -199,8 +210,15 @@ pub fn run_ensemble_until(
                         Some(f) => {
                             let mut f = f.clone();
                             f.rescatter(&opts.scatter, opts.burst_scatter, seed);
-                            // Its own gusts ahead, not the flight's.
-                            f.reseed_fluctuations(seed).map(|()| f)
+                            // Its own gusts ahead, not the flight's; without any, the
+                            // members' longer slab.
+                            let dt = f.system().params.solver.dt_s.max(opts.smooth_slab_s);
+                            f.reseed_fluctuations(seed).and_then(|()| {
+                                if !f.has_fluctuations() {
+                                    f.set_nominal_slab(dt)?;
+                                }
+                                Ok(f)
+                            })
                         }
                     };
                     let r = flight.and_then(|f| fly(f, opts, stop));

@@ -500,6 +500,21 @@ impl TdgSolver {
     pub fn current_dt(&self) -> f64 {
         self.dt
     }
+
+    /// Changes the nominal slab length from now on (an ensemble member flying a smoother
+    /// flight than the one it was copied from). A current slab longer than the new nominal one
+    /// is shortened; a shorter one grows towards it as after a rejection.
+    pub fn set_nominal_dt(&mut self, dt_s: f64) -> Result<(), SolverError> {
+        let opts = TdgOptions {
+            dt_s,
+            ..self.opts.clone()
+        };
+        opts.validate()?;
+        self.opts = opts;
+        self.dt = self.dt.min(dt_s);
+        Ok(())
+    }
+
     /// Forgets the factored Jacobian, e.g. after the system changed abruptly.
     pub fn invalidate_jacobian(&mut self) {
         self.lu_valid = false;

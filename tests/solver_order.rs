@@ -405,16 +405,23 @@ fn invalid_options_name_the_field() {
     assert!(e.to_string().contains("degree = 5"), "{e}");
 }
 
-#[test]
-fn last_slab_polynomial_interpolates_between_nodes() {
+/// A lightly damped oscillator (ω = 2, ζ = 0.05) from (1, 0), flown `steps` slabs of 0.05 s
+/// at degree `p`.
+fn stepped_oscillator(p: usize, steps: usize) -> (DampedOscillator, TdgSolver) {
     let sys = DampedOscillator {
         omega: 2.0,
         zeta: 0.05,
     };
-    let mut s = TdgSolver::new(&sys, 0.0, &[1.0], &[0.0], opts(3, 0.05)).unwrap();
-    for _ in 0..20 {
+    let mut s = TdgSolver::new(&sys, 0.0, &[1.0], &[0.0], opts(p, 0.05)).unwrap();
+    for _ in 0..steps {
         s.step(&sys).unwrap();
     }
+    (sys, s)
+}
+
+#[test]
+fn last_slab_polynomial_interpolates_between_nodes() {
+    let (sys, s) = stepped_oscillator(3, 20);
     let slab = s.last_slab().unwrap();
     let tm = 0.5 * (slab.start_time() + slab.end_time());
     let [q, v, a] = slab.coordinate(0, tm);
@@ -463,14 +470,7 @@ fn free_top_order_by_constraint_formulation() {
 /// at once to a shorter one, stays accurate, and a nonsensical one is refused by name.
 #[test]
 fn the_nominal_slab_changes_between_slabs() {
-    let sys = DampedOscillator {
-        omega: 2.0,
-        zeta: 0.05,
-    };
-    let mut s = TdgSolver::new(&sys, 0.0, &[1.0], &[0.0], opts(2, 0.05)).unwrap();
-    for _ in 0..5 {
-        s.step(&sys).unwrap();
-    }
+    let (sys, mut s) = stepped_oscillator(2, 5);
     let e = s.set_nominal_dt(-1.0).unwrap_err().to_string();
     assert!(e.contains("dt_s"), "{e}");
     s.set_nominal_dt(0.2).unwrap();

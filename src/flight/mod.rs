@@ -504,7 +504,6 @@ impl Flight {
             },
             ball_mass0: ball_fixed_mass + string_mass,
             n_el: n,
-            tau_s: params.normalisation_alpha * params.solver.dt_s,
             wind,
             balloon,
             params: params.clone(),
@@ -683,14 +682,13 @@ impl Flight {
             || self.sys.wake.is_some()
     }
 
-    /// Changes the solver's nominal slab length `flight.solver.dt_s` from now on, and the
-    /// Euler parameters' normalisation time that scales with it: an ensemble member that flies
+    /// Changes the solver's nominal slab length `flight.solver.dt_s` from now on (and with it
+    /// the Euler parameters' normalisation time, derived from it): an ensemble member that flies
     /// without the fluctuation models needs no 0.1 s slabs (see
     /// [`crate::predict::EnsembleOptions::smooth_slab_s`]).
     pub fn set_nominal_slab(&mut self, dt_s: f64) -> Result<(), FlightError> {
         self.solver.set_nominal_dt(dt_s)?;
         self.sys.params.solver.dt_s = dt_s;
-        self.sys.tau_s = self.sys.params.normalisation_alpha * dt_s;
         Ok(())
     }
 

@@ -302,7 +302,6 @@ pub struct FlightSystem {
     /// leaves it (the paid-out string is subtracted as it leaves).
     pub(crate) ball_mass0: f64,
     pub(crate) n_el: usize,
-    pub(crate) tau_s: f64,
     /// After the burst: the top body without gas, its remnant and parachute.
     pub(crate) descent: Option<Descent>,
     /// The lines, bottom (radio) first; the last is `params.string`, the one that pays out.
@@ -406,6 +405,12 @@ impl FlightSystem {
     fn air_motion<T: Scalar>(&self, x: &Vector3<T>, t: f64) -> (Vector3<T>, Vector3<T>) {
         let (w, dudt) = self.wind.velocity_and_material_acceleration((*x).into(), t);
         (w.into(), dudt.into())
+    }
+
+    /// Time scale τ = α·Δt of the Euler parameters' normalisation row, s: from the params,
+    /// so that a change of the nominal slab ([`super::Flight::set_nominal_slab`]) carries it.
+    fn tau_s(&self) -> f64 {
+        self.params.normalisation_alpha * self.params.solver.dt_s
     }
 
     /// Masses, their rates and the element rest length at time t.
@@ -841,7 +846,7 @@ impl FlightSystem {
         let ms = (k.axis[0] * T::from(b.attach)).cross(&fpt);
         let ma = (k.axis[0] * T::from(b.aero_offset)).cross(&fa);
         let rot = e_times(&k.e, &k.edd) * T::from(b.inertia) - ms - ma;
-        let tau2 = self.tau_s * self.tau_s;
+        let tau2 = self.tau_s() * self.tau_s();
         let (ea, vv, n2) = (
             dot_in_order(&k.e, &k.edd),
             dot_in_order(&k.ed, &k.ed),
@@ -1198,7 +1203,7 @@ impl SecondOrderSystem for FlightSystem {
             }
         }
         // Rotation rows: M = I·2E(ε) (rows 1–3) and I·τ²·εᵀ (row 4), linear in ε.
-        let tau2 = self.tau_s * self.tau_s;
+        let tau2 = self.tau_s() * self.tau_s();
         for (i0, b) in [(RADIO, &self.radio), (bi, &self.ball)] {
             if (i0 == bi && held) || (i0 == RADIO && landed) {
                 continue;

@@ -66,6 +66,13 @@ impl Default for EnsembleOptions {
     }
 }
 
+impl EnsembleOptions {
+    /// The slab of a member without the fluctuation models whose config has `config_dt_s`.
+    fn smooth_slab(&self, config_dt_s: f64) -> f64 {
+        config_dt_s.max(self.smooth_slab_s)
+    }
+}
+
 /// The seed of member `index` of an ensemble whose config has seed `base`.
 pub fn member_seed(base: u64, index: usize) -> u64 {
     base.wrapping_add(1 + index as u64)
@@ -115,7 +122,7 @@ pub fn member_params(params: &FlightParams, opts: &EnsembleOptions) -> FlightPar
         p.wind.gusts.enabled = false;
         p.wind.vertical.enabled = false;
         p.balloon.wake.enabled = false;
-        p.solver.dt_s = p.solver.dt_s.max(opts.smooth_slab_s);
+        p.solver.dt_s = opts.smooth_slab(p.solver.dt_s);
     }
     p
 }
@@ -212,7 +219,7 @@ pub fn run_ensemble_until(
                             f.rescatter(&opts.scatter, opts.burst_scatter, seed);
                             // Its own gusts ahead, not the flight's; without any, the
                             // members' longer slab.
-                            let dt = f.system().params.solver.dt_s.max(opts.smooth_slab_s);
+                            let dt = opts.smooth_slab(f.system().params.solver.dt_s);
                             f.reseed_fluctuations(seed).and_then(|()| {
                                 if !f.has_fluctuations() {
                                     f.set_nominal_slab(dt)?;

@@ -73,6 +73,7 @@
 //! - **Wind**: [`Flight::set_wind`] replaces the field from a simulation time; a step never
 //!   straddles that time, so a run with recorded wind inputs replays bit for bit.
 
+mod air;
 pub mod descent;
 pub mod failure;
 pub mod ground;
@@ -328,6 +329,16 @@ impl Flight {
         }
         positive("normalisation_alpha", params.normalisation_alpha)?;
         positive("event_step_s", params.event_step_s)?;
+        if !(params.air_expansion_phase.is_finite()
+            && (0.0..=0.1).contains(&params.air_expansion_phase))
+        {
+            return Err(FlightError::InvalidParameter {
+                key: "air_expansion_phase",
+                value: params.air_expansion_phase,
+                requirement: "must be within [0, 0.1] (0: the wind field at every point)",
+            });
+        }
+
         non_negative("event_window_s", params.event_window_s)?;
         for seg in &params.payloads {
             let l = &seg.line;
@@ -504,7 +515,7 @@ impl Flight {
             },
             ball_mass0: ball_fixed_mass + string_mass,
             n_el: n,
-            wind,
+            air: air::AirField::new(wind, params.air_expansion_phase),
             balloon,
             params: params.clone(),
             descent: None,
@@ -664,7 +675,8 @@ impl Flight {
         let d = scatter::draw_always(scatter, seed);
         self.sys.params.balloon.drag_factor *= d.drag_factor;
         if let Some(e) = d.wind_error {
-            self.sys.wind = self.sys.wind.clone().with_mean_error(e);
+            let wind = self.sys.air.wind().clone().with_mean_error(e);
+            self.sys.air.set(wind);
         }
         if burst_scatter && let Some(b) = &mut self.sys.balloon {
             b.burst_diameter_m =
@@ -677,8 +689,8 @@ impl Flight {
     /// Whether any fluctuation model is in use (gusts, vertical air motion, the balloon's
     /// wake).
     pub fn has_fluctuations(&self) -> bool {
-        self.sys.wind.gusts().is_some()
-            || self.sys.wind.vertical().is_some()
+        self.sys.air.wind().gusts().is_some()
+            || self.sys.air.wind().vertical().is_some()
             || self.sys.wake.is_some()
     }
 
@@ -696,7 +708,8 @@ impl Flight {
     /// balloon's wake), in the wind in use and in the fields still due: an ensemble member
     /// started from a flight in progress flies the mean wind and its error only.
     pub fn without_fluctuations(&mut self) {
-        self.sys.wind = std::mem::take(&mut self.sys.wind).without_fluctuations();
+        let wind = self.sys.air.wind().clone().without_fluctuations();
+        self.sys.air.set(wind);
         for (_, w) in &mut self.pending_wind {
             *w = std::mem::take(w).without_fluctuations();
         }
@@ -715,7 +728,7 @@ impl Flight {
         // A stream of its own, apart from the config's seed and the scatter's.
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xf1c7_5eed);
         let p = &self.sys.params;
-        let mut wind = self.sys.wind.clone();
+        let mut wind = self.sys.air.wind().clone();
         if wind.gusts().is_some() {
             let drift = wind.gusts().map(crate::physics::gust::Gusts::drift);
             let mut g = crate::physics::gust::Gusts::sample(&p.wind.gusts, &mut rng)?;
@@ -729,7 +742,7 @@ impl Flight {
                 .map_err(WindError::from)?;
             wind = wind.with_vertical(v);
         }
-        self.sys.wind = wind;
+        self.sys.air.set(wind);
         if self.sys.wake.is_some() {
             let balloon = self.sys.balloon;
             let atmosphere = &p.atmosphere;
@@ -755,8 +768,8 @@ impl Flight {
     fn apply_due_winds(&mut self, t: f64) {
         let due = self.pending_wind.partition_point(|(tw, _)| *tw <= t + 1e-9);
         if let Some((_, mut w)) = self.pending_wind.drain(..due).next_back() {
-            w.continue_drift_of(&self.sys.wind);
-            self.sys.wind = w;
+            w.continue_drift_of(self.sys.air.wind());
+            self.sys.air.set(w);
             self.solver.invalidate_jacobian();
         }
     }
@@ -766,12 +779,12 @@ impl Flight {
     /// function of time alone within it and a redone step sees the same field).
     fn carry_gusts(&mut self, t: f64) {
         let z_ball = self.solver.positions()[self.sys.ball_index() + 2];
-        self.sys.wind.carry_gusts(t, z_ball);
+        self.sys.air.carry_gusts(t, z_ball);
     }
 
     /// The wind in use now.
     pub fn wind(&self) -> &Wind {
-        &self.sys.wind
+        self.sys.air.wind()
     }
 
     /// Advances by one slab.
@@ -1089,7 +1102,7 @@ impl Flight {
     /// The top body's speed through the air, m/s.
     fn air_speed(sys: &FlightSystem, q: &[f64], v: &[f64], t: f64) -> f64 {
         let bi = sys.ball_index();
-        let w = sys.wind.velocity([q[bi], q[bi + 1], q[bi + 2]], t);
+        let w = sys.air.wind().velocity([q[bi], q[bi + 1], q[bi + 2]], t);
         let u = [v[bi] - w[0], v[bi + 1] - w[1], v[bi + 2] - w[2]];
         (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()
     }
@@ -1288,7 +1301,7 @@ impl Flight {
             string_length_m: len,
             balloon_diameter_m: (vol * 6.0 / std::f64::consts::PI).cbrt(),
             air_density_kgpm3: air.density_kgpm3,
-            wind_at_ball_mps: sys.wind.velocity([q[bi], q[bi + 1], zb], t),
+            wind_at_ball_mps: sys.air.wind().velocity([q[bi], q[bi + 1], zb], t),
         }
     }
 

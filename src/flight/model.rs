@@ -1,6 +1,7 @@
 //! The ball–string–radio system as a [`SecondOrderSystem`]: coordinates, residual, exact
 //! derivatives by dual numbers with banded seeding.
 
+use super::air::AirField;
 use super::descent::Descent;
 use super::params::{BallModel, FlightParams, StringParams};
 use super::train::PayloadParams;
@@ -8,7 +9,6 @@ use crate::physics::Scalar;
 use crate::physics::atmosphere::Air;
 use crate::physics::balloon::Balloon;
 use crate::physics::drag::{DragLaw, cylinder_normal_cd, reynolds};
-use crate::physics::wind::Wind;
 use crate::solver::{BandMatrix, Kinematics, Linearization, SecondOrderSystem, SystemError};
 use nalgebra::{Matrix3, Quaternion, Vector3, Vector4};
 use num_dual::{Derivative, Dual64, DualSVec64};
@@ -294,7 +294,8 @@ pub(crate) struct Body {
 #[derive(Debug, Clone)]
 pub struct FlightSystem {
     pub(crate) params: FlightParams,
-    pub(crate) wind: Wind,
+    /// The wind, with the memo of its jets at the train's sites.
+    pub(crate) air: AirField,
     pub(crate) balloon: Option<Balloon>,
     pub(crate) radio: Body,
     pub(crate) ball: Body,
@@ -401,10 +402,25 @@ impl FlightSystem {
         (u * T::from(kappa) + tt * along) * f
     }
 
-    /// The air's velocity and material acceleration at x (the wind speaks arrays).
-    fn air_motion<T: Scalar>(&self, x: &Vector3<T>, t: f64) -> (Vector3<T>, Vector3<T>) {
-        let (w, dudt) = self.wind.velocity_and_material_acceleration((*x).into(), t);
-        (w.into(), dudt.into())
+    /// The air's velocity and material acceleration at x, at `site` ([`Self::element_site`],
+    /// [`Self::point_site`]: the memo keeps each site's jet).
+    fn air_motion<T: Scalar>(
+        &self,
+        site: usize,
+        x: &Vector3<T>,
+        t: f64,
+    ) -> (Vector3<T>, Vector3<T>) {
+        self.air.motion(site, x, t)
+    }
+
+    /// The site of string element e's midpoint in the memo of the air's motion.
+    fn element_site(&self, e: usize) -> usize {
+        e
+    }
+
+    /// The site of chain point k (0: the radio, `n_el`: the ball).
+    fn point_site(&self, k: usize) -> usize {
+        self.n_el + k
     }
 
     /// Time scale τ = α·Δt of the Euler parameters' normalisation row, s: from the params,
@@ -486,7 +502,14 @@ impl FlightSystem {
 
     /// Air load on a payload besides its weight: buoyancy, drag, the air's inertial force
     /// (ρV + Δm)·Du/Dt, and −Δm·ẍ, N.
-    fn payload_load<T: Scalar>(&self, t: f64, x: &PointK<T>, p: &PayloadParams) -> Vector3<T> {
+    /// `point` is the chain point it is lumped at.
+    fn payload_load<T: Scalar>(
+        &self,
+        t: f64,
+        point: usize,
+        x: &PointK<T>,
+        p: &PayloadParams,
+    ) -> Vector3<T> {
         let air = self.air(x[0][2]);
         let vol = T::from(p.volume_m3);
         let added = T::from(p.added_mass_kg);
@@ -494,7 +517,7 @@ impl FlightSystem {
         let g = self.params.atmosphere.gravity(x[0][2]);
         let zero = T::from(0.0);
         let (drag, fair) = if self.params.aerodynamics {
-            let (w, dudt) = self.air_motion(&x[0], t);
+            let (w, dudt) = self.air_motion(self.point_site(point), &x[0], t);
             let u = x[1] - w;
             let f = air.density_kgpm3 * norm_reg(&u) * (-0.5 * p.drag_area_m2);
             (u * f, dudt * (buoy + added))
@@ -514,7 +537,8 @@ impl FlightSystem {
         pa: &PointK<T>,
         pb: &PointK<T>,
     ) -> [Vector3<T>; 2] {
-        self.element_forces_in(element, line, pa, pb, |mid| self.air_motion(&mid, t))
+        let site = self.element_site(element);
+        self.element_forces_in(element, line, pa, pb, |mid| self.air_motion(site, &mid, t))
     }
 
     /// [`Self::element_forces`] with the air's velocity and material acceleration at the
@@ -596,12 +620,12 @@ impl FlightSystem {
             return ([Vector3::zeros(); 2], [[[0.0; 18]; 3]; 2]);
         }
         // One pass over the field: the wind, the air's acceleration, their gradients.
-        let jet = self
-            .params
-            .aerodynamics
-            .then(|| self.wind.jet(((pa[0] + pb[0]) * 0.5).into(), t, true));
+        let jet = self.params.aerodynamics.then(|| {
+            self.air
+                .jet(self.element_site(element), (pa[0] + pb[0]) * 0.5, t)
+        });
         let forces = self.element_forces_in(element, (sp, l0, l0_rate), pa, pb, |_| match &jet {
-            Some(j) => (j.velocity.into(), j.material_acceleration().into()),
+            Some(j) => (j.velocity, j.acceleration),
             None => (Vector3::zeros(), Vector3::zeros()),
         });
         let d = pb[0] - pa[0];
@@ -628,11 +652,8 @@ impl FlightSystem {
             let (rho, mu) = (air.density_kgpm3.re, air.viscosity_pas.re);
             let (drho, dmu) = (air.density_kgpm3.eps, air.viscosity_pas.eps);
             let jet = jet.expect("taken whenever the air acts");
-            let w = Vector3::from(jet.velocity);
-            // The jet's gradients are arrays of rows; nalgebra's arrays are columns.
-            let wj = Matrix3::from(jet.gradient).transpose();
-            let air_a = Vector3::from(jet.material_acceleration());
-            let air_aj = Matrix3::from(jet.material_acceleration_gradient()).transpose();
+            let (w, wj) = (jet.velocity, jet.velocity_gradient);
+            let (air_a, air_aj) = (jet.acceleration, jet.acceleration_gradient);
             let u = (pa[1] + pb[1]) * 0.5 - w;
             let su = u.dot(&n);
             let ut = n * su;
@@ -785,21 +806,23 @@ impl FlightSystem {
 
     /// Momentum rows of an interior string node: lumped inertia, payout flux (mass arriving
     /// with the velocity `v_next` of the neighbour on the ball side), gravity, element forces,
-    /// and the air's load on a payload lumped there.
+    /// and the air's load on a payload lumped there (`point`: the node's chain point).
     #[allow(clippy::too_many_arguments)]
     fn node_rows<T: Scalar>(
         &self,
         t: f64,
+        point: usize,
         x: &PointK<T>,
         v_next: Vector3<T>,
         force: Vector3<T>,
         mass: f64,
         flux: f64,
-        payload: Option<&PayloadParams>,
     ) -> Vector3<T> {
         let g = self.params.atmosphere.gravity(x[0][2]);
         let zero = T::from(0.0);
-        let extra = payload.map_or(Vector3::zeros(), |p| self.payload_load(t, x, p));
+        let extra = self.point_payload[point]
+            .as_ref()
+            .map_or(Vector3::zeros(), |p| self.payload_load(t, point, x, p));
         let ground = self.ground.map_or(Vector3::zeros(), |c| {
             c.force(x[0][2], x[1].into(), mass).into()
         });
@@ -869,7 +892,10 @@ impl FlightSystem {
             // Landed: held at rest where it lies (q̈ = 0, from rest), the ground takes the rest.
             return std::array::from_fn(|c| if c < 3 { k.xdd[c] } else { k.edd[c - 3] });
         }
-        let air_motion = self.params.aerodynamics.then(|| self.air_motion(&k.x, t));
+        let air_motion = self
+            .params
+            .aerodynamics
+            .then(|| self.air_motion(self.point_site(0), &k.x, t));
         self.body_rows(
             air_motion,
             k,
@@ -900,7 +926,10 @@ impl FlightSystem {
         let air = self.air(k.x[2]);
         // An inflated balloon: its cross-section, velocity through the air and drag law's
         // coefficient, shared by its drag and its wake (one evaluation of the wind).
-        let air_motion = self.params.aerodynamics.then(|| self.air_motion(&k.x, t));
+        let air_motion = self
+            .params
+            .aerodynamics
+            .then(|| self.air_motion(self.point_site(self.n_el), &k.x, t));
         let inflated = air_motion.filter(|_| self.descent.is_none()).map(|(w, _)| {
             let dia = (vol * (6.0 / std::f64::consts::PI)).cbrt();
             let area = dia * dia * (std::f64::consts::PI / 4.0);
@@ -970,12 +999,12 @@ impl FlightSystem {
                 let v_next = if e + 1 == n_el { bk.xd } else { pb[1] };
                 let rows = self.node_rows(
                     t,
+                    e,
                     &pa,
                     v_next,
                     from_left + fa,
                     self.point_mass(&parts, e),
                     self.flux(&parts, e),
-                    self.point_payload[e].as_ref(),
                 );
                 r[self.node(e)..self.node(e) + 3].copy_from_slice(rows.as_slice());
             }
@@ -1067,14 +1096,13 @@ impl FlightSystem {
             let xk = point(q, v, a, ia);
             let fl = self.flux(&parts, e);
             let m = self.point_mass(&parts, e);
-            let payload = self.point_payload[e].as_ref();
-            let rows = self.node_rows(t, &xk, get3(v, next), from_left + fa_re, m, fl, payload);
+            let rows = self.node_rows(t, e, &xk, get3(v, next), from_left + fa_re, m, fl);
             r[ia..ia + 3].copy_from_slice(rows.as_slice());
-            if let Some(p) = payload {
+            if let Some(p) = self.point_payload[e].as_ref() {
                 // The payload's air load by 9-lane duals over the node's own kinematics.
                 let cols = layout::<9>(&[(ia, 3, 0b111)]);
                 let xd = seeded_point::<9>(&xk, 0);
-                for (c, f) in self.payload_load(t, &xd, p).iter().enumerate() {
+                for (c, f) in self.payload_load(t, e, &xd, p).iter().enumerate() {
                     scatter(d, ia + c, f, -1.0, &cols);
                 }
             }

@@ -213,6 +213,12 @@ pub struct FlightParams {
     /// to the paper's τ² normalisation row, which alone leaves | |ε|² − 1 | near 1e-5 here;
     /// see src/solver/numerics.md) (default: `true`).
     pub euler_projection: bool,
+    /// How far the air's first-order expansion about the point where the wind field was last
+    /// evaluated is trusted, as the phase k·r that the field's fastest wave (wavenumber k)
+    /// moves through over the distance r (default: `2e-3`: the expansion is off by at most
+    /// about 2e-6 of the field's amplitude; 0: the field afresh at every point of every Newton
+    /// iterate). Only winds with gusts or vertical air motion use it. See `src/flight/air.rs`.
+    pub air_expansion_phase: f64,
     /// Slab length right after the events that jerk the train (the string's snap when the
     /// unwinder stops, the burst and the parachute's opening), s (default: `0.01`): the
     /// radio bounces on the string at a period of about 0.2 s there, which the nominal Δt
@@ -259,6 +265,7 @@ impl Default for FlightParams {
             aerodynamics: true,
             normalisation_alpha: 0.1,
             euler_projection: true,
+            air_expansion_phase: super::air::PHASE,
             event_step_s: 0.01,
             event_window_s: 8.0,
             parachute: Some(ParachuteParams::default()),

@@ -519,6 +519,21 @@ impl Gusts {
         self.len == 0
     }
 
+    /// The largest wavenumber |k| of any component, rad/m (0 for a field uniform in space):
+    /// the scale on which a local expansion of the field holds ([`crate::flight`]'s memo of
+    /// the air's motion takes its radius from it).
+    pub fn largest_wavenumber_radpm(&self) -> f64 {
+        let bl = &*self.blocks;
+        (0..bl.omega.len())
+            .flat_map(|b| {
+                let k2 =
+                    bl.k[0][b] * bl.k[0][b] + bl.k[1][b] * bl.k[1][b] + bl.k[2][b] * bl.k[2][b];
+                k2.to_array()
+            })
+            .fold(0.0, f64::max)
+            .sqrt()
+    }
+
     /// How far the mean wind has carried the pattern.
     pub fn drift(&self) -> Drift {
         self.drift

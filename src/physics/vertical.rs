@@ -206,6 +206,14 @@ impl Modes {
         }
     }
 
+    /// The largest |m| of any mode, rad/m.
+    fn largest_wavenumber(&self) -> f64 {
+        self.m
+            .iter()
+            .flat_map(|m| m.abs().to_array())
+            .fold(0.0, f64::max)
+    }
+
     /// Σ a·cos(θ), ∂/∂z, ∂/∂t at (z, t), θ = m·z − ω·t + φ, and with `SECOND` also ∂²/∂z² and
     /// ∂²/∂z∂t (zero without): the second derivatives come from the same sines and cosines, two
     /// products per mode, which only the Jacobian's evaluations pay for.
@@ -290,6 +298,14 @@ impl VerticalAirMotion {
             turbulence: Arc::new(Modes::new(&turb)),
             waves: Arc::new(Modes::new(&waves)),
         })
+    }
+
+    /// The largest vertical wavenumber of the turbulence and the waves, rad/m: the scale on
+    /// which a local expansion of the field holds.
+    pub fn largest_wavenumber_radpm(&self) -> f64 {
+        self.turbulence
+            .largest_wavenumber()
+            .max(self.waves.largest_wavenumber())
     }
 
     /// σ(z) and dσ/dz.

@@ -371,6 +371,17 @@ impl MeanWindError {
         })
     }
 
+    /// The largest |κ| of the offset's modes, rad/m (0 without an offset).
+    pub fn largest_wavenumber_radpm(&self) -> f64 {
+        if self.amplitude_mps == 0.0 {
+            return 0.0;
+        }
+        self.modes
+            .iter()
+            .flatten()
+            .fold(0.0, |m: f64, (kappa, _)| m.max(kappa.abs()))
+    }
+
     fn apply<T: Scalar>(&self, z_m: T, v: [T; 3]) -> [T; 3] {
         if self.amplitude_mps == 0.0 {
             return [v[0] * self.speed_factor, v[1] * self.speed_factor, v[2]];
@@ -524,6 +535,32 @@ impl Wind {
     /// The mean profile's error, if any.
     pub fn mean_error(&self) -> Option<&MeanWindError> {
         self.error.as_deref()
+    }
+
+    /// Whether the field has a part that varies on metre scales (gusts or vertical air
+    /// motion): the parts whose evaluation dominates a flight's cost.
+    pub fn has_small_scales(&self) -> bool {
+        self.gusts.is_some() || self.vertical.is_some()
+    }
+
+    /// The largest wavenumber of the field's random parts (gusts, vertical air motion, the
+    /// mean wind's error), rad/m: over a distance r the field departs from its first-order
+    /// expansion by at most about ½(k·r)² of its amplitude. The mean profiles vary on hundreds
+    /// of metres and are not counted.
+    pub fn largest_wavenumber_radpm(&self) -> f64 {
+        let g = self
+            .gusts
+            .as_ref()
+            .map_or(0.0, Gusts::largest_wavenumber_radpm);
+        let v = self
+            .vertical
+            .as_ref()
+            .map_or(0.0, VerticalAirMotion::largest_wavenumber_radpm);
+        let e = self
+            .error
+            .as_ref()
+            .map_or(0.0, |e| e.largest_wavenumber_radpm());
+        g.max(v).max(e)
     }
 
     /// Mean wind only (no gusts) at altitude `z_m`, m/s (east, north, up), with its error if

@@ -10,6 +10,10 @@
 //! `launch-config/default.yaml` (every model on, unless a `KEY=VALUE` override says otherwise)
 //! to UNTIL and prints the work between FROM and UNTIL alone: where a profile of the solver
 //! starts, without waiting for the whole flight.
+//!
+//! `cargo bench --bench flight -- --before-after [KEY=VALUE ...]` flies `default.yaml` as
+//! `sondetwin simulate` does, before and after the air's expansion (`src/flight/air.rs`), and
+//! prints burst, landing and peak acceleration with their differences.
 
 use sondetwin::flight::{Flight, FlightParams, StepOutcome};
 use std::time::Instant;
@@ -135,6 +139,78 @@ fn window(from_s: f64, until_s: f64, overrides: &[String]) {
     );
 }
 
+/// The `--before-after [KEY=VALUE ...]` mode: `launch-config/default.yaml` (every model on,
+/// with the overrides) flown as `sondetwin simulate` flies it (outputs sampled), three times:
+/// with the wind field evaluated at every Newton iterate (`flight.air_expansion_phase=0`, before
+/// the air's expansion), with the expansion (after), and twice more as yardsticks of the
+/// differences: before with a ten times tighter Newton tolerance, and after with an expansion
+/// a hundred times more accurate. A gusty flight is chaotic: how far its burst time and landing
+/// move when only the solver's convergence changes is how far any change may move them.
+/// Prints burst, landing and the peak acceleration of each, and their differences from the
+/// first.
+fn before_after(extra: &[String]) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");
+    let variants: [(&str, &[&str]); 4] = [
+        (
+            "before: the field at every iterate",
+            &["flight.air_expansion_phase=0"],
+        ),
+        ("after: the air's expansion", &[]),
+        (
+            "yardstick: before, Newton atol 1e-11",
+            &[
+                "flight.air_expansion_phase=0",
+                "flight.solver.newton_atol=1e-11",
+            ],
+        ),
+        (
+            "yardstick: the expansion 100 times closer (phase 2e-4)",
+            &["flight.air_expansion_phase=2e-4"],
+        ),
+    ];
+    let mut first: Option<sondetwin::cli::simulate::Summary> = None;
+    for (name, set) in variants {
+        let mut overrides = extra.to_vec();
+        overrides.extend(set.iter().map(|s| (*s).to_owned()));
+        let loaded =
+            sondetwin::config::load(&path, &overrides).expect("launch-config/default.yaml");
+        let cpu0 = cpu_time_s();
+        let s = sondetwin::cli::simulate::simulate(&loaded, None, None, None, 1.0, false)
+            .expect("simulate")
+            .summary;
+        let cpu = cpu_between(cpu0, cpu_time_s());
+        let landing = s.flight.landing.as_ref().expect("the flight lands");
+        let [e, n, _] = landing.position_m;
+        println!(
+            "{name} {overrides:?}: wall {:.3} s{cpu}; burst {:.1} m at {:.2} s; landed ({e:.1}, {n:.1}) m at {:.2} s; peak {} {:.3} m/s² at {:.2} s",
+            s.wall_time_s,
+            s.burst_altitude_m.expect("a burst"),
+            s.burst_time_s.expect("a burst"),
+            landing.t_s,
+            s.peak_radio_accel_quantity,
+            s.peak_radio_accel_mps2,
+            s.peak_radio_accel_time_s,
+        );
+        match &first {
+            None => first = Some(s),
+            Some(b) => {
+                let lb = b.flight.landing.as_ref().expect("the flight lands");
+                let d = |i: usize| landing.position_m[i] - lb.position_m[i];
+                println!(
+                    "  minus before: burst {:+.1} m, {:+.2} s; landing {:.1} m apart, {:+.2} s; peak {:+.3} m/s² ({:+.2} %), {:+.2} s",
+                    s.burst_altitude_m.unwrap_or(f64::NAN) - b.burst_altitude_m.unwrap_or(f64::NAN),
+                    s.burst_time_s.unwrap_or(f64::NAN) - b.burst_time_s.unwrap_or(f64::NAN),
+                    d(0).hypot(d(1)),
+                    landing.t_s - lb.t_s,
+                    s.peak_radio_accel_mps2 - b.peak_radio_accel_mps2,
+                    100.0 * (s.peak_radio_accel_mps2 / b.peak_radio_accel_mps2 - 1.0),
+                    s.peak_radio_accel_time_s - b.peak_radio_accel_time_s,
+                );
+            }
+        }
+    }
+}
+
 fn main() {
     // cargo passes `--bench` to a bench without the test harness.
     let args: Vec<String> = std::env::args()
@@ -151,6 +227,10 @@ fn main() {
         };
         let (from_s, until_s) = (num(1, "FROM"), num(2, "UNTIL"));
         window(from_s, until_s, &args[i + 3..]);
+        return;
+    }
+    if let Some(i) = args.iter().position(|a| a == "--before-after") {
+        before_after(&args[i + 1..]);
         return;
     }
     run(

@@ -108,6 +108,15 @@ fn predict_refuses_nonsense_with_a_reason() {
         .unwrap();
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && e.contains("--slab 0"), "{e}");
+    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .args(["predict", &config(), "--line-elements", "0"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("--line-elements 0"),
+        "{e}"
+    );
 }
 
 /// Issue 13: the ensemble's landing spread is the spread of independent `simulate` runs of

@@ -47,6 +47,10 @@ pub struct PredictArgs {
     /// point to 0.1 m with 0.1 s or 1 s slabs, in half the time at 1 s.
     #[arg(long, value_name = "S", default_value_t = 1.0)]
     pub slab: f64,
+    /// Elements of each line, at most, in members flying without the fluctuation models:
+    /// their landing is the same to 0.1 m with 20 or 4, in a fifth of the time.
+    #[arg(long, value_name = "N", default_value_t = 4)]
+    pub line_elements: usize,
     /// Scatter the burst diameter too (the planners' Weibull, `flight.descent.burst_scatter`).
     /// Off by default: with the shipped latex film (1 MPa) the balloon floats if its burst
     /// diameter exceeds the nominal by about 5 %, and the Weibull's median is 9 % above it.
@@ -118,6 +122,9 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
             args.slab
         );
     }
+    if args.line_elements == 0 {
+        bail!("--line-elements 0: a line needs at least 1 element (default 4)");
+    }
     let (loaded, replayed) = match (&args.from, &args.config) {
         (Some(rec), _) => {
             let (l, r) = super::simulate::load_recorded(rec, &args.set, false)?;
@@ -141,6 +148,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
         burst_scatter: args.burst_scatter || c.flight.descent.burst_scatter,
         fluctuations: args.fluctuations,
         smooth_slab_s: args.slab,
+        smooth_line_elements: args.line_elements,
         ..EnsembleOptions::default()
     };
     let started = Instant::now();

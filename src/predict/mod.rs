@@ -45,6 +45,14 @@ pub struct EnsembleOptions {
     /// `flight.solver.dt_s` set). Members that fly the fluctuation models keep the config's
     /// slab, which their 2 Hz gusts need.
     pub smooth_slab_s: f64,
+    /// Elements of each line of members that fly without the fluctuation models, at most
+    /// (default: `4`; a line with fewer keeps its own). The smooth flight's landing does not
+    /// depend on how finely the line is cut: the default flight at 1 s slabs bursts at the
+    /// same 34 336.1 m and lands at the same point to 0.1 m with 20, 8 and 4 elements (the
+    /// flight bench's `--window 0 9000` with the models off and `flight.string.elements` set),
+    /// and a 20-element line's slack modes after the burst were most of a member's time.
+    /// Members started from a flight in progress keep that flight's lines.
+    pub smooth_line_elements: usize,
     /// Interval of the tracks kept for the plot, s of simulated time.
     pub track_interval_s: f64,
     /// A member that has not landed by this simulated time is given up, s.
@@ -60,6 +68,7 @@ impl Default for EnsembleOptions {
             burst_scatter: false,
             fluctuations: false,
             smooth_slab_s: 1.0,
+            smooth_line_elements: 4,
             track_interval_s: 30.0,
             max_time_s: 6.0 * 3600.0,
         }
@@ -123,6 +132,15 @@ pub fn member_params(params: &FlightParams, opts: &EnsembleOptions) -> FlightPar
         p.wind.vertical.enabled = false;
         p.balloon.wake.enabled = false;
         p.solver.dt_s = opts.smooth_slab(p.solver.dt_s);
+        // Only lines already resolved from a `train` list (as the config loader leaves them):
+        // `Flight::new` would rebuild them from the list.
+        if p.train.is_none() {
+            let n = opts.smooth_line_elements.max(1);
+            p.string.elements = p.string.elements.min(n);
+            for seg in &mut p.payloads {
+                seg.line.elements = seg.line.elements.min(n);
+            }
+        }
     }
     p
 }
@@ -578,6 +596,32 @@ mod tests {
         }
         let share = inside as f64 / trials as f64;
         assert!((share - 0.95).abs() < 0.005, "{share}");
+    }
+
+    #[test]
+    fn smooth_members_fly_coarser_lines_and_fluctuating_members_the_configs() {
+        let mut params = FlightParams::default();
+        params.string.elements = 20;
+        params.payloads.push(crate::flight::train::PayloadSegment {
+            payload: crate::flight::train::PayloadParams::default(),
+            line: crate::flight::params::StringParams {
+                elements: 3,
+                ..Default::default()
+            },
+        });
+        let opts = EnsembleOptions::default();
+        let m = member_params(&params, &opts);
+        assert_eq!(m.string.elements, opts.smooth_line_elements);
+        // A line already coarser keeps its own.
+        assert_eq!(m.payloads[0].line.elements, 3);
+        let m = member_params(
+            &params,
+            &EnsembleOptions {
+                fluctuations: true,
+                ..opts
+            },
+        );
+        assert_eq!((m.string.elements, m.payloads[0].line.elements), (20, 3));
     }
 
     #[test]

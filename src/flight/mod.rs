@@ -1424,4 +1424,74 @@ mod tests {
         );
         assert!(worst < 1e-4, "{worst:e}");
     }
+
+    /// The air's expansion: a phase outside [0, 0.1] is refused by name; 0 turns the memo off
+    /// and a gust-free flight never uses it, so both fly as the field evaluated at every point.
+    #[test]
+    fn the_air_expansion_phase_is_checked_and_a_gust_free_flight_ignores_it() {
+        for bad in [-1e-3, 0.2, f64::NAN] {
+            let p = FlightParams {
+                air_expansion_phase: bad,
+                ..FlightParams::default()
+            };
+            let e = Flight::new(p, 1).err().expect("refused").to_string();
+            assert!(e.contains("air_expansion_phase"), "{e}");
+        }
+        let fly = |phase: f64| {
+            let mut f = Flight::new(
+                FlightParams {
+                    air_expansion_phase: phase,
+                    ..FlightParams::default()
+                },
+                1,
+            )
+            .unwrap();
+            for _ in 0..50 {
+                f.step().unwrap();
+            }
+            f.solver().positions().to_vec()
+        };
+        assert_eq!(fly(0.0), fly(super::air::PHASE));
+    }
+
+    /// With gusts the expansion is used, and over the first 20 s it moves the train by far
+    /// less than halving the step does (measured: 1.2e-5 against 0.82 m). Both differences
+    /// grow as the gusty trajectories diverge (at 60 s: 1.5 and 26 m), as any change at the
+    /// solver's level does; the bench's `--before-after` holds them against such yardsticks.
+    #[test]
+    fn with_gusts_the_expansion_moves_the_train_far_less_than_halving_the_step() {
+        let fly = |phase: f64, dt: f64| {
+            let mut p = FlightParams {
+                air_expansion_phase: phase,
+                ..FlightParams::default()
+            };
+            p.wind.gusts.enabled = true;
+            p.wind.gusts.sigma_mps = 1.5;
+            p.solver.dt_s = dt;
+            let mut f = Flight::new(p, 1).unwrap();
+            while f.time_s() < 20.0 - 1e-9 {
+                f.step().unwrap();
+            }
+            f.solver().positions().to_vec()
+        };
+        let gap = |a: &[f64], b: &[f64]| {
+            // The largest difference of any coordinate (positions in m, Euler parameters).
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
+        let exact = fly(0.0, 0.1);
+        let expanded = fly(super::air::PHASE, 0.1);
+        let finer = fly(0.0, 0.05);
+        let (by_expansion, by_step) = (gap(&exact, &expanded), gap(&exact, &finer));
+        println!(
+            "after 20 s: the expansion moved the train by {by_expansion:.3e}, halving Δt by {by_step:.3e}"
+        );
+        assert!(by_expansion > 0.0, "the expansion was used");
+        assert!(
+            by_expansion < 1e-2 * by_step,
+            "{by_expansion:e} against {by_step:e}"
+        );
+    }
 }

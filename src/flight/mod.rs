@@ -1434,7 +1434,10 @@ mod tests {
                 air_expansion_phase: bad,
                 ..FlightParams::default()
             };
-            let e = Flight::new(p, 1).err().expect("refused").to_string();
+            let Err(e) = Flight::new(p, 1) else {
+                panic!("air_expansion_phase = {bad} accepted")
+            };
+            let e = e.to_string();
             assert!(e.contains("air_expansion_phase"), "{e}");
         }
         let fly = |phase: f64| {

@@ -13,14 +13,9 @@ use sondetwin::downlink::gps::Geodetic;
 use sondetwin::flight::scatter::ScatterParams;
 use sondetwin::predict::{self, EnsembleOptions};
 
-/// CPU time of this process (user + system, every thread), s, from /proc (Linux).
-fn cpu_time_s() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let rest = stat.rsplit_once(')')?.1;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
-}
+#[path = "common/cpu.rs"]
+mod cpu;
+use cpu::cpu_time_s;
 
 fn main() {
     let args: Vec<String> = std::env::args()

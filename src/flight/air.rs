@@ -8,9 +8,9 @@
 //! where the field's jet was taken, u(x) = u(x₀) + ∇u(x₀)·(x − x₀), and the air's material
 //! acceleration likewise. A wave of wavenumber k departs from that expansion by at most
 //! ½(k·r)² of its amplitude. With r = [`PHASE`]/k_max, k_max the field's largest
-//! wavenumber, that is 2·10⁻⁶ of the field's amplitude (3·10⁻⁶ m/s for the default gusts),
-//! far below the scheme's own error in time (a slab spans a quarter of the fastest wave's
-//! period). An iterate beyond r takes a fresh jet.
+//! wavenumber, that is 2·10⁻⁶ of the fastest wave's amplitude, and less for the slower waves
+//! (of the order of 10⁻⁶ m/s for the default gusts), far below the scheme's own error in time
+//! (a slab spans a fifth of the fastest wave's period). An iterate beyond r takes a fresh jet.
 //!
 //! Residual and Jacobian see the same expansion, so the Jacobian stays exact for the residual
 //! the solver solves. Only winds with metre scales (gusts, vertical air motion) use the memo;

@@ -338,7 +338,7 @@ impl MeanWindError {
     }
 
     /// The offset at altitude `z_m` (east, north), m/s, with exact first and second
-    /// derivatives on dual numbers: from the plain jet of [`MeanWindError::offset_jet`] as
+    /// derivatives on dual numbers: from the plain jet of `offset_jet` as
     /// v + v′h + ½v″h², h = z − re(z), whose derivative parts up to second order are v′ and v″.
     pub fn offset_mps<T: Scalar>(&self, z_m: T) -> [T; 2] {
         let z = z_m.re();

@@ -119,13 +119,15 @@ fn predict_refuses_nonsense_with_a_reason() {
     );
 }
 
-/// Issue 13: the ensemble's landing spread is the spread of independent `simulate` runs of
-/// the same config and scatter with other seeds: the same distribution, by the two samples'
-/// means (within 3.5 standard errors of their difference) and standard deviations (their
-/// ratio within 0.45–2.2, the 99.8 % range of an F test at 16 against 16).
+/// Issue 13: the landing spread of 100 members is the spread of 100 independent `simulate`
+/// runs of the same config and scatter with other seeds: the same distribution, by the two
+/// samples' means (within 3.5 standard errors of their difference) and standard deviations
+/// (their ratio within 0.73–1.37, the 99.8 % range of an F test at 100 against 100). The
+/// members fly their lines in at most 4 elements, the `simulate` runs in the config's 20; the
+/// runs sample their outputs at 1 Hz, which leaves the flight itself as it is.
 #[test]
 fn predict_lands_like_independent_simulate_runs_with_other_seeds() {
-    const N: usize = 16;
+    const N: usize = 100;
     let ens = predict(N, 2);
     let p = &ens["prediction"];
     assert_eq!(p["landed"], N as u64, "{p}");
@@ -145,6 +147,8 @@ fn predict_lands_like_independent_simulate_runs_with_other_seeds() {
         "flight.wind.gusts.enabled=false".to_string(),
         "flight.wind.vertical.enabled=false".to_string(),
         "flight.balloon.wake.enabled=false".to_string(),
+        "outputs.state_rate_hz=1".to_string(),
+        "outputs.accel_sample_rate_hz=1".to_string(),
     ])
     .collect();
     let cfg = config();
@@ -191,7 +195,7 @@ fn predict_lands_like_independent_simulate_runs_with_other_seeds() {
             psd / sd
         );
         assert!((pm - mean).abs() < 3.5 * se, "{axis} means");
-        assert!((0.45..2.2).contains(&(psd / sd)), "{axis} spreads");
+        assert!((0.73..1.37).contains(&(psd / sd)), "{axis} spreads");
     }
 }
 

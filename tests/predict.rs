@@ -79,44 +79,27 @@ fn predict_reports_burst_and_landing_ellipses_the_same_on_one_thread_or_two() {
     assert!(get(p, "landing.mean_east_m") > 1000.0, "{p}");
 }
 
+/// `predict CONFIG ARGS…` fails, and its error names `needle`.
+fn refused(args: &[&str], needle: &str) {
+    let cfg = config();
+    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
+        .args(["predict", cfg.as_str()])
+        .args(args)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains(needle), "{args:?}: {e}");
+}
+
 #[test]
 fn predict_refuses_nonsense_with_a_reason() {
-    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
-        .args(["predict", &config(), "--runs", "2"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(e.contains("--runs"), "{e}");
-    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
-        .args([
-            "predict",
-            &config(),
-            "--set",
-            "flight.scatter.drag_ratio_sigma=2",
-        ])
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && e.contains("drag_ratio_sigma"),
-        "{e}"
+    refused(&["--runs", "2"], "--runs");
+    refused(
+        &["--set", "flight.scatter.drag_ratio_sigma=2"],
+        "drag_ratio_sigma",
     );
-    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
-        .args(["predict", &config(), "--slab", "0"])
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && e.contains("--slab 0"), "{e}");
-    let out = Command::new(env!("CARGO_BIN_EXE_sondetwin"))
-        .args(["predict", &config(), "--line-elements", "0"])
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && e.contains("--line-elements 0"),
-        "{e}"
-    );
+    refused(&["--slab", "0"], "--slab 0");
+    refused(&["--line-elements", "0"], "--line-elements 0");
 }
 
 /// Issue 13: the landing spread of 100 members is the spread of 100 independent `simulate`

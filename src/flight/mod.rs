@@ -338,7 +338,6 @@ impl Flight {
                 requirement: "must be within [0, 0.1] (0: the wind field at every point)",
             });
         }
-
         non_negative("event_window_s", params.event_window_s)?;
         for seg in &params.payloads {
             let l = &seg.line;
@@ -689,9 +688,7 @@ impl Flight {
     /// Whether any fluctuation model is in use (gusts, vertical air motion, the balloon's
     /// wake).
     pub fn has_fluctuations(&self) -> bool {
-        self.sys.air.wind().gusts().is_some()
-            || self.sys.air.wind().vertical().is_some()
-            || self.sys.wake.is_some()
+        self.sys.air.wind().has_small_scales() || self.sys.wake.is_some()
     }
 
     /// Changes the solver's nominal slab length `flight.solver.dt_s` from now on (and with it

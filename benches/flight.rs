@@ -4,12 +4,14 @@
 //! also at longer nominal slabs, and `launch-config/default.yaml` itself twice: with every
 //! model on (gusts, vertical air motion, wake: what a realistic flight pays for) and with the
 //! fluctuation models off. The flight core alone: no outputs are sampled (a twin adds the
-//! equations-of-motion accelerations of its samples).
+//! equations-of-motion accelerations of its samples). After the every-model flight, "the air's
+//! floor": the wind field taken once per air site and Gauss point of every slab that flight
+//! took, timed alone. No solver can fly that flight at that resolution in less.
 //!
 //! `cargo bench --bench flight -- --window FROM UNTIL [KEY=VALUE ...]` instead flies
 //! `launch-config/default.yaml` (every model on, unless a `KEY=VALUE` override says otherwise)
-//! to UNTIL and prints the work between FROM and UNTIL alone: where a profile of the solver
-//! starts, without waiting for the whole flight.
+//! to UNTIL and prints the work between FROM and UNTIL alone, and the air's floor of that work:
+//! where a profile of the solver starts, without waiting for the whole flight.
 //!
 //! `cargo bench --bench flight -- --before-after [KEY=VALUE ...]` flies `default.yaml` as
 //! `sondetwin simulate` does, before and after the air's expansion (`src/flight/air.rs`), and
@@ -28,7 +30,37 @@ fn cpu_between(c0: Option<f64>, c1: Option<f64>) -> String {
         .map_or_else(String::new, |(a, b)| format!(" (cpu {:.2} s)", b - a))
 }
 
+/// The train's air sites at one instant of flight time.
+type Sites = (f64, Vec<[f64; 3]>);
+
+/// Where the train meets the air, at one instant: the radio, the ball and the string
+/// elements' midpoints (the sites at which the residual takes the wind).
+fn air_sites(f: &Flight) -> Sites {
+    let s = f.snapshot();
+    let mut sites = vec![s.radio.position_m, s.ball.position_m];
+    sites.extend(
+        s.string_nodes_m
+            .windows(2)
+            .map(|w| [0, 1, 2].map(|i| 0.5 * (w[0][i] + w[1][i]))),
+    );
+    (s.time_s, sites)
+}
+
+/// Flies one flight and prints its cost.
 fn run(name: &str, params: FlightParams, seed: u64, until_s: Option<f64>) {
+    run_sampled(name, params, seed, until_s, None);
+}
+
+/// [`run`], also returning the flight and, with `sample_every_s`, the train's air sites at
+/// that interval of flight time.
+fn run_sampled(
+    name: &str,
+    params: FlightParams,
+    seed: u64,
+    until_s: Option<f64>,
+    sample_every_s: Option<f64>,
+) -> (Flight, Vec<Sites>) {
+    let mut samples = Vec::new();
     let start = Instant::now();
     let cpu0 = cpu_time_s();
     let mut f = Flight::new(params, seed).expect("flight");
@@ -36,6 +68,11 @@ fn run(name: &str, params: FlightParams, seed: u64, until_s: Option<f64>) {
     let mut ascent = String::new();
     let mut burst_stats = None;
     loop {
+        if let Some(every) = sample_every_s {
+            if samples.len() as f64 * every <= f.time_s() {
+                samples.push(air_sites(&f));
+            }
+        }
         let out = f.step().expect("step");
         match out {
             StepOutcome::Burst { time_s, altitude_m } => {
@@ -86,6 +123,49 @@ fn run(name: &str, params: FlightParams, seed: u64, until_s: Option<f64>) {
             st.rejected_slabs - a.rejected_slabs
         );
     }
+    (f, samples)
+}
+
+/// The floor that the resolution of the fluctuating air sets, whatever the solver does: the
+/// wind field (gusts and vertical air motion, values and gradients as a residual takes them)
+/// evaluated once per air site and Gauss point of each of `slabs` slab attempts of the flight
+/// `f`, timed at the sites the train had along the flight (`samples`); beside `target_s` if
+/// given.
+fn field_floor(f: &Flight, samples: &[Sites], slabs: u64, target_s: Option<f64>) {
+    let wind = f.wind();
+    let opts = f.solver().options();
+    let gauss = if opts.gauss_points == 0 {
+        opts.degree + 1
+    } else {
+        opts.gauss_points
+    };
+    const REPS: usize = 200;
+    let start = Instant::now();
+    let mut calls = 0u64;
+    let mut sum = 0.0;
+    for (t, sites) in samples {
+        for r in 0..REPS {
+            for g in 0..gauss {
+                let tg = t + opts.dt_s * (r as f64 + (g as f64 + 0.5) / gauss as f64);
+                for x in sites {
+                    let jet = wind.jet_values(*x, tg);
+                    sum += std::hint::black_box(jet.velocity[0]);
+                    calls += 1;
+                }
+            }
+        }
+    }
+    std::hint::black_box(sum);
+    let per_call = start.elapsed().as_secs_f64() / calls as f64;
+    let sites = samples.first().map_or(0, |(_, s)| s.len());
+    let floor = per_call * (sites * gauss) as f64 * slabs as f64;
+    let beside = target_s.map_or_else(String::new, |t| {
+        format!(", {:.1}× the {t} s target", floor / t)
+    });
+    println!(
+        "  the air's floor: the field at {sites} sites × {gauss} Gauss points of each of the {slabs} slab attempts, once: {floor:.2} s at {:.0} ns per evaluation{beside}",
+        per_call * 1e9,
+    );
 }
 
 /// The `--window FROM UNTIL [KEY=VALUE ...]` mode: default.yaml with the overrides, the work
@@ -96,9 +176,13 @@ fn window(from_s: f64, until_s: f64, overrides: &[String]) {
     let mut f = Flight::new(yaml.config.flight, yaml.config.seed).expect("flight");
     let mut mark = None;
     let mut events = String::new();
+    let mut samples = Vec::new();
     while f.time_s() < until_s {
         if mark.is_none() && f.time_s() >= from_s {
             mark = Some((Instant::now(), cpu_time_s(), f.stats(), f.time_s()));
+        }
+        if mark.is_some() && from_s + 10.0 * samples.len() as f64 <= f.time_s() {
+            samples.push(air_sites(&f));
         }
         match f.step().expect("step") {
             StepOutcome::Burst { time_s, altitude_m } => {
@@ -130,6 +214,8 @@ fn window(from_s: f64, until_s: f64, overrides: &[String]) {
         st.jacobian_evaluations - s0.jacobian_evaluations,
         st.rejected_slabs - s0.rejected_slabs
     );
+    let slabs = st.steps + st.rejected_slabs - s0.steps - s0.rejected_slabs;
+    field_floor(&f, &samples, slabs, None);
 }
 
 /// The `--before-after [KEY=VALUE ...]` mode: `launch-config/default.yaml` (every model on,
@@ -245,12 +331,15 @@ fn main() {
     }
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("launch-config/default.yaml");
     let yaml = sondetwin::config::load(&path, &[]).expect("launch-config/default.yaml");
-    run(
+    let (every, samples) = run_sampled(
         "launch-config/default.yaml, every model on (gusts, vertical air motion, wake), whole flight",
         yaml.config.flight.clone(),
         yaml.config.seed,
         None,
+        Some(100.0),
     );
+    let st = every.stats();
+    field_floor(&every, &samples, st.steps + st.rejected_slabs, Some(2.0));
     let mut calm = yaml.config.flight;
     calm.wind.gusts.enabled = false;
     calm.wind.vertical.enabled = false;

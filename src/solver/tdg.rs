@@ -36,8 +36,19 @@ use super::system::{Kinematics, Linearization, SecondOrderSystem, SystemError};
 /// Jacobian builds allowed in one slab attempt before a slow iteration rejects the slab.
 const MAX_BUILDS_PER_ATTEMPT: usize = 4;
 
+/// Iterations that the matrix in use may still need, estimated from its observed contraction,
+/// before it is rebuilt at the current iterate. A build costs about five iterations (the
+/// Gauss points' linearisations, the slab matrix and its factorisation), and a fresh matrix
+/// then converges in one or two: measured on the gusty flight, a threshold of 4 takes about 10 %
+/// fewer iterations than a forced rebuild after three stale ones, with a few per cent more
+/// builds and almost no rejected slabs.
+const STALE_ITERATIONS_BEFORE_REBUILD: f64 = 4.0;
+
 /// Accepted slabs after a rejection before the slab length may grow again.
 const CALM_STEPS_BEFORE_GROWTH: u32 = 4;
+
+/// Most doublings of [`CALM_STEPS_BEFORE_GROWTH`] after grown slabs failed: 4 · 2⁵ = 128 slabs.
+const MAX_GROWTH_BACKOFF: u32 = 5;
 
 /// Slabs over which an observed Newton contraction rate may stand in for the first
 /// iteration's (see `TdgSolver::attempt`).
@@ -345,6 +356,11 @@ pub struct TdgSolver {
     poly: Option<SlabPolynomial>,
     /// Slabs accepted since the last rejection (the step grows only after a few).
     calm_steps: u32,
+    /// Doublings of the calm slabs needed before growth: one more each time a grown length
+    /// fails before it held for that long, one less each time it holds.
+    growth_backoff: u32,
+    /// Accepted slabs since the last growth, until the grown length has held.
+    since_growth: Option<u32>,
     /// Contraction rate last observed with the kept Jacobian (NaN: none since it was built),
     /// and the slabs accepted since.
     last_rate: f64,
@@ -424,6 +440,8 @@ impl TdgSolver {
             d1: vec![0.0; n],
             tmp: vec![0.0; n],
             poly: None,
+            growth_backoff: 0,
+            since_growth: None,
             calm_steps: u32::MAX,
             last_rate: f64::NAN,
             rate_age: u32::MAX,
@@ -585,9 +603,24 @@ impl TdgSolver {
                     sys.project_state(self.t, &mut self.q, &mut self.v);
                     self.calm_steps = self.calm_steps.saturating_add(1);
                     // Growing right after a rejection mostly fails again (a jerking string):
-                    // hold the length for a few slabs first.
-                    if dt >= self.dt * (1.0 - 1e-9) && self.calm_steps >= CALM_STEPS_BEFORE_GROWTH {
+                    // hold the length for a few slabs first, and for longer each time a grown
+                    // length failed soon (a descent whose string jerks for minutes wants short
+                    // slabs throughout: every failed growth costs a dozen iterations and
+                    // several builds).
+                    let calm_needed = CALM_STEPS_BEFORE_GROWTH << self.growth_backoff;
+                    if let Some(n) = &mut self.since_growth {
+                        *n += 1;
+                        if *n >= calm_needed {
+                            self.since_growth = None;
+                            self.growth_backoff = self.growth_backoff.saturating_sub(1);
+                        }
+                    }
+                    if dt >= self.dt * (1.0 - 1e-9)
+                        && self.dt < self.opts.dt_s
+                        && self.calm_steps >= calm_needed
+                    {
                         self.dt = (self.dt * self.opts.growth_factor).min(self.opts.dt_s);
+                        self.since_growth = Some(0);
                     }
                     // The new start state: with the system's own jump products only checked
                     // (its matrices wait for the next Jacobian), otherwise linearised.
@@ -607,6 +640,9 @@ impl TdgSolver {
                 Err(f) => {
                     self.stats.rejected_slabs += 1;
                     self.calm_steps = 0;
+                    if self.since_growth.take().is_some() {
+                        self.growth_backoff = (self.growth_backoff + 1).min(MAX_GROWTH_BACKOFF);
+                    }
                     // The linearisations of a failed attempt may come from a wild iterate.
                     self.glin_valid = false;
                     self.lu_valid = false;
@@ -1061,12 +1097,25 @@ impl TdgSolver {
                 return self.check_end_state();
             }
             let stale = built_at != Some(it);
-            if rate > self.opts.rebuild_rate || (it >= 3 && built_at.is_none()) {
+            // The iterations still needed at the observed contraction θ: until
+            // θ/(1 − θ)·|δ|·θ^n falls below the tolerance.
+            let remaining = if rate > 0.0 && rate < 1.0 {
+                (rate / (1.0 - rate) * err).ln() / -rate.ln()
+            } else {
+                0.0
+            };
+            // A matrix built in this attempt is rebuilt once more at most for a slow
+            // contraction alone: where even fresh matrices contract slowly (a string jerking
+            // taut), each rebuild only spends an iteration that cannot converge.
+            let slow = remaining > STALE_ITERATIONS_BEFORE_REBUILD && builds < 2;
+            if rate > self.opts.rebuild_rate || slow {
                 if reuse && stale && builds < MAX_BUILDS_PER_ATTEMPT {
                     // The Jacobian was built at an earlier iterate (or slab) and the iteration
-                    // contracts slowly: rebuild it at the current iterate. Near a string going
-                    // slack or taut this is full Newton, which converges where the simplified
-                    // iteration stalls and the slab would be halved.
+                    // contracts too slowly for what is left: rebuild it at the current iterate.
+                    // With a stiff string a matrix built a few millimetres from the solution
+                    // already contracts at only 0.1; near a string going slack or taut this is
+                    // full Newton, which converges where the simplified iteration stalls and
+                    // the slab would be halved.
                     self.lu_valid = false;
                     prev_err = f64::INFINITY;
                     continue;
@@ -1134,5 +1183,105 @@ impl TdgSolver {
         self.t += dt;
         self.stats.steps += 1;
         self.rate_age = self.rate_age.saturating_add(1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::analysis::DampedOscillator;
+    use std::sync::Mutex;
+
+    /// An oscillator whose slabs fail when longer than `limit_s` until `hard_until_s`, as a
+    /// string that jerks for a while fails every slab longer than it can take.
+    struct ShortSlabsOnly {
+        inner: DampedOscillator,
+        limit_s: f64,
+        hard_until_s: f64,
+        /// End of the last accepted slab (the solver projects every accepted end state).
+        slab_start: Mutex<f64>,
+    }
+
+    impl ShortSlabsOnly {
+        fn check(&self, t: f64) -> Result<(), SystemError> {
+            let t0 = *self.slab_start.lock().expect("lock");
+            if t < self.hard_until_s && t - t0 > self.limit_s {
+                return Err(SystemError::NonFinite {
+                    quantity: "tension".into(),
+                    value: f64::NAN,
+                    time_s: t,
+                });
+            }
+            Ok(())
+        }
+    }
+
+    impl SecondOrderSystem for ShortSlabsOnly {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn coupling_width(&self) -> usize {
+            0
+        }
+        fn coordinate_name(&self, _i: usize) -> String {
+            "u".into()
+        }
+        fn residual(&self, t: f64, x: Kinematics<'_>, r: &mut [f64]) -> Result<(), SystemError> {
+            self.check(t)?;
+            self.inner.residual(t, x, r)
+        }
+        fn linearize(
+            &self,
+            t: f64,
+            x: Kinematics<'_>,
+            r: &mut [f64],
+            d: &mut Linearization,
+        ) -> Result<(), SystemError> {
+            self.check(t)?;
+            self.inner.linearize(t, x, r, d)
+        }
+        fn project_state(&self, t: f64, _q: &mut [f64], _v: &mut [f64]) -> bool {
+            *self.slab_start.lock().expect("lock") = t;
+            false
+        }
+    }
+
+    #[test]
+    fn a_length_that_keeps_failing_is_tried_ever_more_rarely_and_regained_after() {
+        let sys = ShortSlabsOnly {
+            inner: DampedOscillator {
+                omega: 1.0,
+                zeta: 0.1,
+            },
+            limit_s: 0.02,
+            hard_until_s: 20.0,
+            slab_start: Mutex::new(0.0),
+        };
+        let opts = TdgOptions::default();
+        let mut s = TdgSolver::new(&sys, 0.0, &[1.0], &[0.0], opts.clone()).expect("solver");
+        while s.time() < 20.0 {
+            s.step(&sys).expect("step");
+        }
+        let hard = s.stats();
+        // 1600 slabs of 0.0125 s: growing back after every 4 calm slabs, as a fixed hold
+        // would, fails 400 times; the doubling hold fails 3 times to find the length, 6 times
+        // while it doubles to 128 slabs and then once per 128.
+        println!(
+            "hard 20 s: {} slabs, {} rejected",
+            hard.steps, hard.rejected_slabs
+        );
+        assert!(hard.rejected_slabs <= 25, "{hard:?}");
+        assert!(hard.steps >= 1500, "the slabs stay at 0.0125 s: {hard:?}");
+        // Once the string is calm, the nominal length comes back within one longest hold.
+        while s.time() < 25.0 {
+            s.step(&sys).expect("step");
+        }
+        assert_eq!(s.current_dt(), opts.dt_s, "{:?}", s.stats());
+        let (u, _) = sys.inner.exact(1.0, 0.0, s.time());
+        assert!(
+            (s.positions()[0] - u).abs() < 1e-4,
+            "{} vs {u}",
+            s.positions()[0]
+        );
     }
 }

@@ -39,9 +39,9 @@ const MAX_BUILDS_PER_ATTEMPT: usize = 4;
 /// Iterations that the matrix in use may still need, estimated from its observed contraction,
 /// before it is rebuilt at the current iterate. A build costs about five iterations (the
 /// Gauss points' linearisations, the slab matrix and its factorisation), and a fresh matrix
-/// then converges in one or two: measured on the gusty flight, a threshold of 4 takes about 10 %
-/// fewer iterations than a forced rebuild after three stale ones, with a few per cent more
-/// builds and almost no rejected slabs.
+/// then converges in one or two. Over four seeds of the every-model flight, with the growth
+/// hold below, this took 14 % fewer iterations, 6 % fewer builds and a twelfth of the rejected
+/// slabs of the old rule, a forced rebuild after three stale iterations (README, Performance).
 const STALE_ITERATIONS_BEFORE_REBUILD: f64 = 4.0;
 
 /// Accepted slabs after a rejection before the slab length may grow again.

@@ -134,11 +134,7 @@ fn run_sampled(
 fn field_floor(f: &Flight, samples: &[Sites], slabs: u64, target_s: Option<f64>) {
     let wind = f.wind();
     let opts = f.solver().options();
-    let gauss = if opts.gauss_points == 0 {
-        opts.degree + 1
-    } else {
-        opts.gauss_points
-    };
+    let gauss = opts.gauss_point_count();
     const REPS: usize = 200;
     let start = Instant::now();
     let mut calls = 0u64;

@@ -113,6 +113,15 @@ impl Default for TdgOptions {
 }
 
 impl TdgOptions {
+    /// Gauss points per slab in use: `gauss_points`, or p + 1 where it is 0 (auto).
+    pub fn gauss_point_count(&self) -> usize {
+        if self.gauss_points == 0 {
+            self.degree + 1
+        } else {
+            self.gauss_points
+        }
+    }
+
     /// Checks ranges; the error names the field and the value.
     // `!(x > 0.0)` on purpose: it also rejects NaN.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -395,11 +404,7 @@ impl TdgSolver {
         }
         let w = system.coupling_width().min(n.saturating_sub(1));
         let np1 = options.degree + 1;
-        let ng = if options.gauss_points == 0 {
-            options.degree + 1
-        } else {
-            options.gauss_points
-        };
+        let ng = options.gauss_point_count();
         let (nodes, weights) = gauss_legendre(ng);
         let big_n = n * np1;
         let hw = ((w + 1) * np1 - 1).min(big_n.saturating_sub(1));
@@ -1218,13 +1223,13 @@ mod tests {
 
     impl SecondOrderSystem for ShortSlabsOnly {
         fn dim(&self) -> usize {
-            1
+            self.inner.dim()
         }
         fn coupling_width(&self) -> usize {
-            0
+            self.inner.coupling_width()
         }
-        fn coordinate_name(&self, _i: usize) -> String {
-            "u".into()
+        fn coordinate_name(&self, i: usize) -> String {
+            self.inner.coordinate_name(i)
         }
         fn residual(&self, t: f64, x: Kinematics<'_>, r: &mut [f64]) -> Result<(), SystemError> {
             self.check(t)?;

@@ -13,6 +13,10 @@
 //! to UNTIL and prints the work between FROM and UNTIL alone, and the air's floor of that work:
 //! where a profile of the solver starts, without waiting for the whole flight.
 //!
+//! `cargo bench --bench flight -- --resolutions` flies the whole every-model flight at its own
+//! resolution and at coarser ones (fewer string elements, longer slabs, shorter gust spectrum),
+//! and with the fluctuation models off: what the 2 s target would take.
+//!
 //! `cargo bench --bench flight -- --before-after [KEY=VALUE ...]` flies `default.yaml` as
 //! `sondetwin simulate` does, before and after the air's expansion (`src/flight/air.rs`), and
 //! prints burst, landing and peak acceleration with their differences.
@@ -286,6 +290,54 @@ fn before_after(extra: &[String]) {
     }
 }
 
+/// The `--resolutions` mode: the whole flight of `launch-config/default.yaml`, launch to
+/// landing, at the resolution it is calibrated at and at coarser ones, each as `--window 0 ∞`
+/// would fly it. Coarser is another model (the string's modes, the gusts the radio meets), so
+/// none of these is offered as the default; they show how far each lever goes.
+fn resolutions() {
+    const OFF: [&str; 3] = [
+        "flight.wind.gusts.enabled=false",
+        "flight.wind.vertical.enabled=false",
+        "flight.balloon.wake.enabled=false",
+    ];
+    let variants: [(&str, Vec<&str>); 6] = [
+        (
+            "every model, as calibrated: 20 elements, dt 0.1 s, gusts to 2 Hz",
+            vec![],
+        ),
+        (
+            "every model, 4 string elements",
+            vec!["flight.string.elements=4"],
+        ),
+        (
+            "every model, 4 elements, dt 0.2 s",
+            vec!["flight.string.elements=4", "flight.solver.dt_s=0.2"],
+        ),
+        (
+            "every model, 4 elements, dt 0.25 s, gusts to 0.5 Hz",
+            vec![
+                "flight.string.elements=4",
+                "flight.solver.dt_s=0.25",
+                "flight.wind.gusts.frequency_max_hz=0.5",
+            ],
+        ),
+        ("fluctuation models off", OFF.to_vec()),
+        (
+            "fluctuation models off, 4 elements, dt 0.5 s",
+            [
+                &OFF[..],
+                &["flight.string.elements=4", "flight.solver.dt_s=0.5"],
+            ]
+            .concat(),
+        ),
+    ];
+    for (name, set) in variants {
+        println!("{name}:");
+        let overrides: Vec<String> = set.iter().map(|s| (*s).to_owned()).collect();
+        window(0.0, f64::INFINITY, &overrides);
+    }
+}
+
 fn main() {
     // cargo passes `--bench` to a bench without the test harness.
     let args: Vec<String> = std::env::args()
@@ -302,6 +354,10 @@ fn main() {
         };
         let (from_s, until_s) = (num(1, "FROM"), num(2, "UNTIL"));
         window(from_s, until_s, &args[i + 3..]);
+        return;
+    }
+    if args.iter().any(|a| a == "--resolutions") {
+        resolutions();
         return;
     }
     if let Some(i) = args.iter().position(|a| a == "--before-after") {
